@@ -163,6 +163,37 @@ def test_section_4_3_7_weakness_reproduced_and_fixed():
     assert kf.P[2, 2] < 0.03**2
 
 
+def hover_through_a_vo_jump(params, jump_m=0.5, hover_s=40.0):
+    """Hover over pad 1 with the downward camera; at 20 s the VO jumps ``jump_m`` east (far faster than the
+    filter's W allows). Returns the filter and the horizontal map-position error series at 20 Hz."""
+    rng = np.random.default_rng(5)
+    t_MT = np.array([0.5, 0.5, 0.0])
+    kf = MarkerLocalizer(params, {1: t_MT}, CAMS, (), initial_bias=(0, 0, 0), t_us=0)
+    p_MB, q = np.array([0.5, 0.5, 1.5]), np.array([1.0, 0, 0, 0])
+    err = []
+    for k in range(1, int(hover_s * 20)):
+        t_us = k * 50_000
+        b = np.array([jump_m if k >= 400 else 0.0, 0.0, 0.0])
+        o = odom(t_us, p_MB - b)
+        kf.update_marker(marker_det(t_us, 1, t_MT, p_MB, q, rng, 0.02), o)
+        err.append(np.linalg.norm(kf.map_position(o)[:2] - p_MB[:2]))
+    return kf, np.array(err)
+
+
+def test_markers_rejected_after_a_vo_jump_are_reacquired():
+    """An over-confident filter rejects every marker after a VO jump for tens of seconds (P must first grow by
+    W·t until the χ² gate lets the 0.5 m innovation through); the re-acquisition widens P after 1 s of
+    rejections and the next marker corrects the jump."""
+    kf, err = hover_through_a_vo_jump(MarkerLocalizerParams(marker_reacquire_s=math.inf))
+    assert err[390] < 0.02 and kf.counts.marker_reacquired == 0
+    assert err[400 + 200] > 0.45  # 10 s after the jump, still rejecting
+    assert kf.counts.marker_rejected > 200
+    kf, err = hover_through_a_vo_jump(MarkerLocalizerParams())
+    assert kf.counts.marker_reacquired == 1
+    assert np.all(err[400 + 25:] < 0.03)  # corrected 1.25 s after the jump, and stays so
+    assert kf.counts.marker_rejected < 25
+
+
 def test_bad_input_is_logged_rejected_and_filter_stays_finite(caplog):
     rng = np.random.default_rng(3)
     kf = MarkerLocalizer(MarkerLocalizerParams(), {1: (0.0, 0.0, 0.0)}, CAMS, BOXES, t_us=0)

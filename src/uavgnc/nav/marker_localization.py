@@ -19,6 +19,12 @@ reproduced with ``altimeter_gate_sigma_max_m = inf``. The fix (default): the alt
 against ``P`` bounded to ``altimeter_gate_sigma_max_m`` along z, so an obstacle step of more than about
 ``2·sqrt(σ_max² + σ_l²)`` is rejected however long it lasts; a large true drift is still corrected by the
 markers, whose identity is unambiguous and whose gate uses the full ``P``.
+
+The opposite failure — the VO drifts faster than ``W`` says (near the black wall, §4.3.7), the filter is
+over-confident and the χ² gate then rejects the markers that would correct it, for tens of seconds — is cured
+by *re-acquisition*: when markers have been rejected for ``marker_reacquire_s`` with none accepted (at least
+``marker_reacquire_count`` of them), ``P`` is widened by ``initial_sigma_m``² on the diagonal (counted in
+``counts.marker_reacquired``) and the next marker is fused. A single wrong marker reading cannot trigger it.
 """
 
 from __future__ import annotations
@@ -76,6 +82,8 @@ class MarkerLocalizerParams:
     altimeter_sigma_m: float = unit("m", 0.03, "1σ of the laser altimeter, R_l = σ² (eq. 4.15)")
     gate_probability: float = unit("", 0.95, "χ² quantile of the NEES gate (eq. 4.25)")
     altimeter_gate_sigma_max_m: float = unit("m", 0.2, "σ_z bound in the altimeter gate (§4.3.7 fix); inf = thesis")
+    marker_reacquire_s: float = unit("s", 1.0, "markers rejected this long, none accepted: widen P; inf = off")
+    marker_reacquire_count: int = unit("", 10, "… and at least this many rejected")
 
     def __post_init__(self) -> None:
         check_positive("MarkerLocalizerParams", drift_psd_xy=self.drift_psd_xy, drift_psd_z=self.drift_psd_z,
@@ -83,6 +91,10 @@ class MarkerLocalizerParams:
                        altimeter_sigma_m=self.altimeter_sigma_m)
         if not 0.0 < self.gate_probability < 1.0:
             raise ValueError(f"MarkerLocalizerParams.gate_probability must be in (0, 1), got {self.gate_probability}")
+        if not (self.marker_reacquire_s > 0.0 and self.marker_reacquire_count >= 1):
+            raise ValueError("MarkerLocalizerParams.marker_reacquire_s must be > 0 (inf: off) and "
+                             f"marker_reacquire_count >= 1, got {self.marker_reacquire_s}, "
+                             f"{self.marker_reacquire_count}")
         if not self.altimeter_gate_sigma_max_m > 0.0:
             raise ValueError("MarkerLocalizerParams.altimeter_gate_sigma_max_m must be > 0 (inf allowed), "
                              f"got {self.altimeter_gate_sigma_max_m}")
@@ -96,6 +108,7 @@ class LocalizerCounts:
     marker_rejected: int = 0
     range_accepted: int = 0
     range_rejected: int = 0
+    marker_reacquired: int = 0
     invalid: int = 0
     markers_used: set[int] = field(default_factory=set)
 
@@ -119,6 +132,7 @@ class MarkerLocalizer:
         self.altimeter_mount_m = np.asarray(altimeter_mount_m, dtype=float).reshape(3)
         self.counts = LocalizerCounts()
         self._W = np.diag([params.drift_psd_xy, params.drift_psd_xy, params.drift_psd_z])
+        self._rejected_since: tuple[int, int] | None = None  # (first t_us, count) of the current marker rejections
 
     # --- prediction ---------------------------------------------------------------------------------------
     def predict(self, t_us: int) -> bool:
@@ -167,9 +181,23 @@ class MarkerLocalizer:
         if res.accepted:
             self.counts.marker_accepted += 1
             self.counts.markers_used.add(det.marker_id)
+            self._rejected_since = None
         else:
             self.counts.marker_rejected += 1
+            self._reacquire_after_rejection(int(det.t_us))
         return res
+
+    def _reacquire_after_rejection(self, t_us: int) -> None:
+        """Widen ``P`` when markers have been rejected for long enough (module docstring)."""
+        first, n = self._rejected_since or (t_us, 0)
+        n += 1
+        p = self.params
+        if n >= p.marker_reacquire_count and (t_us - first) * 1e-6 >= p.marker_reacquire_s:
+            self.P = self.P + np.eye(3) * p.initial_sigma_m**2
+            self.counts.marker_reacquired += 1
+            self._rejected_since = None
+        else:
+            self._rejected_since = (first, n)
 
     def expected_ground(self, odom: Odometry) -> float:
         """Obstacle-top (or floor) height under the estimated map position ``b + p_OB``."""
