@@ -27,29 +27,49 @@ def _quiet_filters():
     logging.getLogger("uavgnc.nav").setLevel(logging.NOTSET)
 
 
-@pytest.mark.slow
-def test_ten_minute_ldc2021_flight_keeps_the_localization_within_bounds_and_maps_the_arena():
-    """Issue 7's 10-minute LDC-2021-like flight: a survey of the field and the pads (two laps, 1.5 m and 2.4 m,
-    a full turn over every goal, off the black-wall strip) on EKF2 + drifting VO with the marker-map KF, and the
-    OctoMap built from the ZED clouds at the localized pose.
-
-    Measured (seed 0): localization 6.5 cm / 0.7 cm RMSE while the VO is 0.58 m off; map recall 88.6 %,
-    precision 99.0 %, 0.13 % of free voxels occupied. The issue's 95 % recall is met by the open-loop map
-    (tests/nav/test_nav_mapping.py) but not here: the faces the flight never sees are box b2's south face inside
-    the black-wall strip (5.5 % of the surface), box b8's east face 1.5 m from the net and the top of box b6 at
-    2.5 m, above the upper lap."""
-    run = build_marker_localization_run(load_arena("ldc2021"),
-                                        LocalizationRunParams(duration_s=600.0, seed=0, mapping=True))
+def _ten_minute_mapping_flight(arena: str) -> dict:
+    run = build_marker_localization_run(load_arena(arena), LocalizationRunParams(duration_s=600.0, seed=0,
+                                                                                 mapping=True))
     result = run.run()
     m = localization_metrics(run, result)
     assert not result.crashed
     assert m["loc_rmse_horizontal_m"] <= 0.15 and m["loc_rmse_vertical_m"] <= 0.10  # issue 7 targets
     assert m["vo_rmse_horizontal_m"] >= 4 * m["loc_rmse_horizontal_m"] and m["vo_rmse_horizontal_m"] > 0.3
-    assert m["range_rejected"] > 500  # over the 0.7 and 1.5 m boxes and on the box edges
-    assert m["markers_used"] >= 8 and m["legs_flown"] >= 30
+    assert m["range_rejected"] > 500  # over the 0.7, 1.2 and 1.5 m boxes and on the box edges
+    assert m["markers_used"] >= 8 and m["legs_flown"] >= 60
     assert m["tracking_rmse_m"] <= 0.15
     assert m["map_false_positive_rate"] <= 0.02 and m["map_precision"] >= 0.95  # issue 7: <= 2 % of free voxels
-    assert m["map_recall"] >= 0.85  # issue 7 asks 0.95 (see the docstring)
+    assert m["map_view_coverage"] >= 0.98  # the planned views cover 98 % of the faces they can see
+    return m
+
+
+@pytest.mark.slow
+def test_ten_minute_ldc_flight_maps_the_arena_within_the_issue_7_bounds():
+    """Issue 7's 10-minute LDC-2021-like flight (the 2021 layout, ``ldc``): ROG-2 on EKF2 + drifting VO with the
+    marker-map KF flies the views planned on the known map (``guidance.view_planning``: 56 views at 0.8–2.7 m
+    that see 98 % of the coverable faces) and the pads; the OctoMap is built from the ZED clouds at the
+    localized pose.
+
+    Measured (seed 0): localization 9.0 cm / 0.7 cm RMSE while the VO is 0.54 m off; map recall 97.5 %,
+    precision 97.3 %, 0.33 % of free voxels occupied (before the view planning, a survey with full turns over
+    every goal and laps at 1.5 and 2.4 m: 88.6 %)."""
+    m = _ten_minute_mapping_flight("ldc")
+    assert m["map_recall"] >= 0.95  # issue 7 target
+
+
+@pytest.mark.slow
+def test_ten_minute_ldc2021_flight_with_the_black_wall_keeps_the_localization_and_maps_what_it_can_see():
+    """The same flight with the 2021 black wall on the south net (§4.3.7): the VO degrades within 3 m of it and
+    is lost within 1 m, so the views keep off that strip (``BLACK_WALL_KEEP_OUT``) — and box b2's south face
+    (4.7 % of the scored surface) and the part of the wall behind b2 cannot be seen from anywhere else: ~94.5 %
+    is the most a flight that stays out of the strip can find.
+
+    Measured (seed 0): localization 9.5 cm / 1.0 cm RMSE against 0.83 m of VO error, 5 marker re-acquisitions
+    (markers rejected for 1 s after the VO jumped near the wall, ``MarkerLocalizer``); map recall 92.7 %,
+    precision 98.5 %, 0.19 % of free voxels occupied."""
+    m = _ten_minute_mapping_flight("ldc2021")
+    assert m["map_recall"] >= 0.90
+    assert m["map_view_coverable"] < 0.92  # b2's south face is out of reach (0.96 without the black wall)
 
 
 @pytest.mark.parametrize(("shape", "vehicle", "bound_m"), [

@@ -91,3 +91,38 @@ def test_clearance_grows_with_the_uncertainty_of_the_position_estimate():
     tour._start_leg(0, np.array([-3.0, 0.0, 1.5]), unsure)
     assert tour._leg is not None and tour.planning_failures == 0
     assert _segments_clear(tour._leg.waypoints[:, :2], short_wall, 0.45 + 0.6)
+
+
+def test_a_view_goal_climbs_in_place_descends_over_the_goal_and_turns_to_its_yaw():
+    low_box = MapBox((0.0, 0.0), (2.0, 2.0), 1.0)  # flown over at 1.8 m, an obstacle at 0.8 m
+    goals = [(3.0, 0.0, 0.8, np.pi / 2), (-3.0, 0.0)]
+    params = TourParams(altitude_m=1.8, yaw_rate_rad_s=0.5, dwell_s=1.0)
+    tour = WaypointTour(KnownMap(*FIELD, (low_box,)), goals, params)
+    assert np.isnan(tour.goals[1, 2]) and np.isnan(tour.goals[1, 3])
+    # from over the box at 1.8 m to the view at 0.8 m: straight over the box, then down over the goal
+    tour._start_leg(0, np.array([-0.5, 0.0, 1.8]))
+    w = tour._leg.waypoints
+    np.testing.assert_allclose(w[0], [-0.5, 0.0, 1.8])
+    np.testing.assert_allclose(w[-2:], [[3.0, 0.0, 1.8], [3.0, 0.0, 0.8]])
+    assert np.all(w[:-1, 2] == 1.8)
+    # the yaw turns at 0.5 rad/s from the leg's start and stops at the goal's
+    yaw, rate = tour._turn_yaw(1_000_000)
+    assert yaw == pytest.approx(0.5) and rate == pytest.approx(0.5)
+    assert tour._turn_yaw(10_000_000) == (pytest.approx(np.pi / 2), 0.0)
+    # back up to 1.8 m for the next goal: the climb comes first, in place
+    tour._goal_index = 1
+    tour._start_leg(20_000_000, np.array([3.0, 0.0, 0.8]))
+    w = tour._leg.waypoints
+    np.testing.assert_allclose(w[:2], [[3.0, 0.0, 0.8], [3.0, 0.0, 1.8]])
+    assert np.all(w[1:, 2] == 1.8)
+    # the dwell over a view starts once its yaw is reached (the turn may outlast a short leg)
+    assert tour._turn_end_us() == 20_000_000  # this goal keeps the heading: no turn
+
+
+def test_view_goals_inside_an_obstacle_at_their_altitude_are_refused():
+    low_box = MapBox((0.0, 0.0), (2.0, 2.0), 1.0)
+    with pytest.raises(PlanningError, match=r"goal 0 at .* at 0\.8 m"):
+        WaypointTour(KnownMap(*FIELD, (low_box,)), [(0.0, 0.0, 0.8, 0.0)])
+    WaypointTour(KnownMap(*FIELD, (low_box,)), [(0.0, 0.0, 1.8, 0.0)])  # over the box: fine
+    with pytest.raises(ValueError, match=r"\(n, 2\) or \(n, 4\)"):
+        WaypointTour(KnownMap(*FIELD, (low_box,)), [(0.0, 0.0, 1.8)])

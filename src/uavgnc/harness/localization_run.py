@@ -4,7 +4,7 @@
   height: the altimeter is kept out of EKF2, §4.3.7) and the companion's marker-map KF corrects the VO drift
   with the ten known ArUco pads seen by every camera and with the altimeter over the known boxes (readings
   over obstacles are rejected and counted); the mission (``mission.tour.WaypointTour``) tours the pads, or with
-  ``mapping`` surveys the field too.
+  ``mapping`` flies the views that let the ZED see every known face (``mission.view_tour``) and the pads.
 * LDC 2020 (§4.2.2, ROG-1, ``build_slam_run``): the EKF-SLAM of Algorithm 1 on the known poles and the QR pads.
 * LDC 2022 (§4.4.2, ROG-3, ``build_hybrid_run``): altimeter-compensated VO into EKF2, Algorithm 4 on the one pad
   and AMCL.
@@ -30,6 +30,7 @@ import numpy as np
 from uavgnc.core.messages import Odometry
 from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.core.transforms import Transform
+from uavgnc.guidance.view_planning import ViewCamera, ViewPlan
 from uavgnc.harness.loop import ClosedLoop, LoopParams, RunResult
 from uavgnc.harness.map_scoring import map_metrics
 from uavgnc.harness.metrics import tracking_rmse
@@ -38,6 +39,7 @@ from uavgnc.harness.world_knowledge import known_map
 from uavgnc.mission.companion import Companion
 from uavgnc.mission.localization import CloudMapping, HybridSource, MapFrameFlight, MarkerMapSource, SlamSource
 from uavgnc.mission.tour import TourParams, WaypointTour, nearest_neighbour_order, survey_goals, tour_goals
+from uavgnc.mission.view_tour import mapping_goals, plan_tour_views
 from uavgnc.mission.vision_preprocessing import AltimeterCompensatedVision
 from uavgnc.nav.altimeter_bias import AltimeterBiasFilter, AltimeterBiasParams
 from uavgnc.nav.ekf_slam import EkfSlam, EkfSlamParams
@@ -75,6 +77,7 @@ class LocalizationRun:
     tour: WaypointTour | None
     localizer: MarkerLocalizer | None = None
     vo: list[Odometry] = field(default_factory=list)
+    views: ViewPlan | None = None  # a mapping tour's views
 
     def __post_init__(self) -> None:
         self.loop.bus.subscribe(SensorTopics.VO, self.vo.append)
@@ -83,7 +86,11 @@ class LocalizationRun:
         """The OctoMap's scores against the true world (empty without ``mapping``)."""
         m = self.flight.mapping
         sim = self.loop.sim
-        return map_metrics(m.mapper, sim.arena, sim.model, sim.data) if m is not None else {}
+        if m is None:
+            return {}
+        planned = {"map_views": len(self.views.views), "map_view_coverable": self.views.coverable_share,
+                   "map_view_coverage": self.views.coverage} if self.views is not None else {}
+        return {**map_metrics(m.mapper, sim.arena, sim.model, sim.data), **planned}
 
     def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
         return self.loop.run(progress=progress)
@@ -102,24 +109,33 @@ def camera_extrinsics(vehicle: str) -> dict[str, Transform]:
             for c in vehicle_cameras(vehicle)}
 
 
-MAPPING_UPPER_ALTITUDE_M = 2.4
-"""A mapping flight alternates laps at the tour altitude and at this one: from a single altitude the ZED's
-60° vertical field of view leaves the upper halves of the 3 m boxes unseen near them (78 % recall at 1.5 m)."""
+MAPPING_NET_CLEARANCE_M = 0.6
+"""A mapping flight keeps this far from the nets (the tour's 0.45 m plus the localization's worst error of the
+10-minute flight, 0.25 m, rounded down: views of faces 1.5 m from a net need the middle of the passage)."""
+
+MAPPING_DWELL_S = 1.5
+"""Hover at each view or pad of a mapping flight: three ZED clouds at 2 Hz once position and yaw are reached."""
 
 
-BLACK_WALL_KEEP_OUT = (-10.0, -5.0, -2.0, -3.0)
-"""Where a mapping survey does not go when the black wall is on: within 2 m of it the VO noise is ×3 and more,
-within 1 m tracking is lost (``sim.sensors.vo.LDC_BLACK_WALL``, §4.3.7) — the teams kept away from it."""
+BLACK_WALL_KEEP_OUT = ((-10.0, -5.0, -2.0, -3.0), (-2.0, -5.0, -0.5, -3.7))
+"""Where a mapping flight does not go when the black wall is on: within 2 m of its face and about 1.5 m of its
+east end the VO noise is ×3 and more, within 1 m tracking is lost (``sim.sensors.vo.LDC_BLACK_WALL``, §4.3.7) —
+the teams kept away from it. Pad 4 at (−1.0, −3.5) stays reachable."""
 
 
 def _tour_params(p: LocalizationRunParams, black_wall: bool, **changes: object) -> TourParams:
-    """The run's tour parameters; a mapping flight turns round over every goal so the ZED sees all sides, flies
-    every other lap higher (``MAPPING_UPPER_ALTITUDE_M``) and keeps off the black wall."""
-    mapping = {"look_around": True, "lap_altitudes_m": p.tour.lap_altitudes_m or
-               (p.tour.altitude_m, MAPPING_UPPER_ALTITUDE_M),
-               "keep_out_xy": p.tour.keep_out_xy + ((BLACK_WALL_KEEP_OUT,) if black_wall else ())} \
+    """The run's tour parameters; a mapping flight keeps off the black wall."""
+    mapping = {"keep_out_xy": p.tour.keep_out_xy + (BLACK_WALL_KEEP_OUT if black_wall else ())} \
         if p.mapping else {}
     return dataclasses.replace(p.tour, **mapping, **changes)
+
+
+def view_camera(vehicle: str) -> ViewCamera:
+    """The vehicle's ZED as the view planner's camera (``guidance.view_planning``)."""
+    zed = next((c for c in vehicle_cameras(vehicle) if c.name == "zed"), None)
+    if zed is None:
+        raise ValueError(f"vehicle {vehicle!r} has no ZED: a mapping flight needs a depth camera")
+    return ViewCamera(zed.hfov_rad, zed.vfov_rad, zed.pitch_down_rad, tuple(float(v) for v in zed.position_m))
 
 
 def _black_wall(p: LocalizationRunParams, arena: ArenaSpec) -> bool:
@@ -156,15 +172,15 @@ def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParam
     kmap = known_map(arena)
     if not kmap.markers:
         raise ValueError(f"arena {arena.name!r} has no ArUco pads: the marker-map localization needs some")
-    tour = None
+    tour, views = None, None
     if mission is None and not p.mapping:
         tour = WaypointTour(kmap, tour_goals(kmap, p.tour), _tour_params(p, _black_wall(p, arena)))
-    elif mission is None:  # survey the field, along the nets too (faces there are obstacles), and the pads
-        tour = WaypointTour(kmap, [kmap.start_m[:2]], _tour_params(p, _black_wall(p, arena), net_clearance_m=1.0))
+    elif mission is None:  # the views that see every known face (guidance.view_planning), and the pads
+        tour = WaypointTour(kmap, [kmap.start_m[:2]], _tour_params(
+            p, _black_wall(p, arena), net_clearance_m=MAPPING_NET_CLEARANCE_M, dwell_s=MAPPING_DWELL_S))
+        views = plan_tour_views(tour, kmap, view_camera(p.vehicle))
         pads = [g for g in tour_goals(kmap, p.tour)[:-1] if not tour.occupancy[tour.grid.cell_of(g)]]
-        every = pads + survey_goals(tour, margin_m=1.2)[:-1]
-        order = nearest_neighbour_order(kmap.start_m[:2], every)
-        tour.goals = np.asarray([every[k] for k in order] + [kmap.start_m[:2]], float)
+        tour.goals = mapping_goals(kmap.start_m[:2], views.views, pads, p.tour.altitude_m)
     localizer = MarkerLocalizer(p.localizer, kmap.marker_array(), camera_extrinsics(p.vehicle),
                                 kmap.corner_boxes(), initial_bias=resting_origin(arena, p.vehicle),
                                 altimeter_mount_m=altimeter_mount(p.vehicle))
@@ -172,7 +188,7 @@ def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParam
     flight = MapFrameFlight(mission or tour, MarkerMapSource(localizer, marker_topics, SensorTopics.ALTIMETER),
                             mapping=_mapping(p))
     loop = _ekf2_loop(arena, p, flight, ("markers",), clouds=p.mapping)
-    return LocalizationRun(loop, flight, tour, localizer)
+    return LocalizationRun(loop, flight, tour, localizer, views=views)
 
 
 @dataclass
@@ -291,7 +307,8 @@ def localization_metrics(run: LocalizationRun, result: RunResult, settle_s: floa
     counts = run.localizer.counts
     return {**_pose_metrics(run, result, settle_s), "range_rejected": counts.range_rejected,
             "range_accepted": counts.range_accepted, "marker_accepted": counts.marker_accepted,
-            "marker_rejected": counts.marker_rejected, "markers_used": len(counts.markers_used),
+            "marker_rejected": counts.marker_rejected, "marker_reacquired": counts.marker_reacquired,
+            "markers_used": len(counts.markers_used),
             **_flight_metrics(run, result, settle_s)}
 
 

@@ -7,11 +7,18 @@ flight altitude (inflated by ``clearance_m``), removes collinear points and take
 flies it with ``guidance.trajectory.PathTrajectory`` (position, velocity and acceleration feed-forward), hovers
 ``dwell_s`` over the goal (where the downward camera sees the pad's marker), and repeats the goal list until
 ``flight_time_s`` has passed; then it lands where it is. Boxes lower than the flight altitude are flown over
-(the altimeter then reads the box top, §4.3.2). With ``clearance_sigmas`` > 0 each leg is planned with the
-clearance grown by that many σ of the horizontal position estimate (``Odometry.pose_covariance``, which
-``mission.localization.MapFrameFlight`` fills with the localization filter's covariance): a drone unsure of
-where it is keeps further from the boxes; a goal it finds no such path to is skipped for that round (the
-vehicle hovers ``dwell_s`` where it is, then tries the next goal).
+(the altimeter then reads the box top, §4.3.2).
+
+A goal is ``(x, y)`` — flown at the lap's altitude (``lap_altitudes_m`` cycled per pass over the list, default
+``altitude_m``) with the heading kept — or ``(x, y, z, yaw)``, a view of ``mission.view_tour`` (NaN z or yaw:
+as for ``(x, y)``). A leg between altitudes climbs in place first or descends over the goal last, and is planned
+at the higher of the two, so a descent never meets a box flown over. The yaw turns toward the goal's at
+``yaw_rate_rad_s`` from the leg's start; the dwell counts from when both position and yaw are reached.
+
+With ``clearance_sigmas`` > 0 each leg is planned with the clearance grown by that many σ of the horizontal
+position estimate (``Odometry.pose_covariance``, which ``mission.localization.MapFrameFlight`` fills with the
+localization filter's covariance): a drone unsure of where it is keeps further from the boxes; a goal it finds
+no such path to is skipped for that round (the vehicle hovers ``dwell_s`` where it is, then tries the next goal).
 """
 
 from __future__ import annotations
@@ -50,6 +57,7 @@ class TourParams:
     flight_time_s: float = unit("s", 600.0, "tour length; then land")
     settled_speed_m_s: float = unit("m/s", 0.1, "take-off hover counts as settled below this speed")
     look_around: bool = unit("", False, "turn a full circle in yaw while hovering over each goal (mapping)")
+    yaw_rate_rad_s: float = unit("rad/s", 0.5, "turn rate toward a goal's yaw")
     lap_altitudes_m: tuple[float, ...] = unit("m", (), "altitude of each lap of the goals, cycled; () = altitude_m")
     clearance_sigmas: float = unit("", 0.0, "extra clearance in σ of the horizontal position estimate (0: none)")
     keep_out_xy: tuple[tuple[float, float, float, float], ...] = unit(
@@ -59,22 +67,37 @@ class TourParams:
         if any(not (math.isfinite(a) and a > 0) for a in self.lap_altitudes_m):
             raise ValueError(f"TourParams.lap_altitudes_m must be positive, got {self.lap_altitudes_m!r}")
         check_positive("TourParams", altitude_m=self.altitude_m, resolution_m=self.resolution_m,
+                       yaw_rate_rad_s=self.yaw_rate_rad_s,
                        v_max_m_s=self.v_max_m_s, a_max_m_s2=self.a_max_m_s2, flight_time_s=self.flight_time_s)
         check_non_negative("TourParams", clearance_m=self.clearance_m, dwell_s=self.dwell_s,
                            clearance_sigmas=self.clearance_sigmas,
                            overfly_margin_m=self.overfly_margin_m, net_clearance_m=self.net_clearance_m)
 
 
-def nearest_neighbour_order(start_xy: Sequence[float], goals_xy: Sequence[Sequence[float]]) -> list[int]:
-    """Indices of ``goals_xy`` in greedy nearest-neighbour order from ``start_xy`` (a short tour, not optimal)."""
-    left = list(range(len(goals_xy)))
-    here = np.asarray(start_xy, float)
+def goal_rows(goals: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+    """Goals as ``(n, 4)`` rows ``(x, y, z, yaw)`` [m, rad]; ``(x, y)`` goals get NaN z and yaw (module docstring).
+    ValueError for other shapes or non-finite positions."""
+    rows = []
+    for i, goal in enumerate(goals):
+        r = np.asarray(goal, float).reshape(-1)
+        if len(r) not in (2, 4) or not np.all(np.isfinite(r[:2])):
+            raise ValueError(f"tour goal {i} must be finite (x, y) or (x, y, z, yaw) rows of an (n, 2) or (n, 4) "
+                             f"list, got {tuple(r)}")
+        rows.append(r if len(r) == 4 else np.array([r[0], r[1], math.nan, math.nan]))
+    return np.array(rows).reshape(-1, 4)
+
+
+def nearest_neighbour_order(start: Sequence[float], goals: Sequence[Sequence[float]]) -> list[int]:
+    """Indices of ``goals`` (points of any dimension, as ``start``) in greedy nearest-neighbour order from
+    ``start`` (a short tour, not optimal)."""
+    left = list(range(len(goals)))
+    here = np.asarray(start, float)
     order = []
     while left:
-        k = min(left, key=lambda i: float(np.hypot(*(np.asarray(goals_xy[i], float) - here))))
+        k = min(left, key=lambda i: float(np.linalg.norm(np.asarray(goals[i], float) - here)))
         order.append(k)
         left.remove(k)
-        here = np.asarray(goals_xy[k], float)
+        here = np.asarray(goals[k], float)
     return order
 
 
@@ -92,12 +115,12 @@ class WaypointTour:
     Raises ``PlanningError`` at construction if a goal lies inside an inflated obstacle.
     """
 
-    def __init__(self, known_map: KnownMap, goals_xy: Sequence[Sequence[float]], params: TourParams | None = None
-                 ) -> None:
+    def __init__(self, known_map: KnownMap, goals_xy: Sequence[Sequence[float]] | np.ndarray,
+                 params: TourParams | None = None) -> None:
         self.params = p = params or TourParams()
-        if not goals_xy:
+        if len(goals_xy) == 0:
             raise ValueError("WaypointTour needs at least one goal")
-        self.goals = np.asarray(goals_xy, float).reshape(-1, 2)  # may be replaced before the flight
+        self.goals = goal_rows(goals_xy)  # may be replaced before the flight (rows as ``goal_rows`` makes them)
         lo, hi = known_map.lower_m, known_map.upper_m
         self.grid = GridSpec.covering(lo[:2], hi[:2], p.resolution_m)
         self._known_map = known_map
@@ -105,10 +128,10 @@ class WaypointTour:
         # (altitude, extra clearance) → (occupancy, graph, search), built when first needed
         self._planners = {(alt, 0.0): self._planner_at(alt) for alt in dict.fromkeys(self.altitudes)}
         self.occupancy, self._graph, self._search = self._planners[(self.altitudes[0], 0.0)]
-        for (alt, _), (occupancy, _, _) in self._planners.items():
-            for i, g in enumerate(self.goals):
-                cell = self.grid.cell_of(g)
-                if not self.grid.contains(cell) or occupancy[cell]:
+        for i, g in enumerate(self.goals):
+            for alt in ((g[2],) if math.isfinite(g[2]) else self.altitudes):
+                cell = self.grid.cell_of(g[:2])
+                if not self.grid.contains(cell) or self.occupancy_at(alt)[cell]:
                     raise PlanningError(f"goal {i} at ({g[0]:.2f}, {g[1]:.2f}) m is inside an obstacle or its "
                                         f"{p.clearance_m} m clearance at {alt} m")
         self._limits = TrapezoidLimits(p.v_max_m_s, p.a_max_m_s2, p.a_max_m_s2)
@@ -117,11 +140,25 @@ class WaypointTour:
         self._leg: PathTrajectory | None = None
         self._leg_start_us = 0
         self._goal_index = 0
-        self._yaw = 0.0
+        self._yaw = 0.0  # heading at the start of the current turn [rad]
+        self._turn = (0.0, 0)  # (signed angle [rad], start t_us) of the turn toward the goal's yaw
+        self._arrived_us = 0
         self._hold = np.zeros(3)
         self._tour_start_us: int | None = None
+        self._look_around = False
         self.legs_flown = 0
         self.planning_failures = 0
+
+    def occupancy_at(self, altitude_m: float, extra_m: float = 0.0) -> np.ndarray:
+        """The inflated planning occupancy at ``altitude_m`` [m] with the clearance grown by ``extra_m`` [m]
+        (cached; ``grid`` gives the cells)."""
+        return self._planner(altitude_m, extra_m)[0]
+
+    def _planner(self, altitude_m: float, extra_m: float = 0.0) -> tuple[np.ndarray, GridGraph, GridSearch]:
+        key = (float(altitude_m), float(extra_m))
+        if key not in self._planners:
+            self._planners[key] = self._planner_at(*key)
+        return self._planners[key]
 
     def _planner_at(self, altitude_m: float, extra_m: float = 0.0) -> tuple[np.ndarray, GridGraph, GridSearch]:
         """Inflated occupancy of the boxes reaching ``altitude_m`` (and the nets), grown by ``extra_m`` [m], its
@@ -136,6 +173,15 @@ class WaypointTour:
             occupancy[np.ix_((xs >= x0) & (xs <= x1), (ys >= y0) & (ys <= y1))] = True
         graph = GridGraph(occupancy)
         return occupancy, graph, GridSearch(graph)
+
+    @property
+    def goals(self) -> np.ndarray:
+        """The goal rows ``(n, 4)``: x, y [m], z [m] or NaN, yaw [rad] or NaN (``goal_rows``)."""
+        return self._goals
+
+    @goals.setter
+    def goals(self, goals: Sequence[Sequence[float]] | np.ndarray) -> None:
+        self._goals = goal_rows(goals)
 
     @property
     def finished(self) -> bool:
@@ -161,11 +207,27 @@ class WaypointTour:
 
     def _setpoint(self, t_us: int, position: np.ndarray, velocity: np.ndarray | None = None,
                   acceleration: np.ndarray | None = None, yaw: float | None = None,
-                  yaw_rate: float = 0.0) -> TrajectorySetpoint:
+                  yaw_rate: float | None = None) -> TrajectorySetpoint:
         zero = np.zeros(3)
+        if yaw is None:
+            yaw, yaw_rate = self._turn_yaw(t_us)
         return TrajectorySetpoint(t_us, position, zero if velocity is None else velocity,
-                                  zero if acceleration is None else acceleration,
-                                  self._yaw if yaw is None else yaw, yaw_rate)
+                                  zero if acceleration is None else acceleration, yaw,
+                                  0.0 if yaw_rate is None else yaw_rate)
+
+    def _turn_yaw(self, t_us: int) -> tuple[float, float]:
+        """Heading set-point and feed-forward rate [rad, rad/s] of the turn toward the goal's yaw at ``t_us``."""
+        angle, start_us = self._turn
+        rate = self.params.yaw_rate_rad_s
+        done = abs(angle) / rate
+        tau = us_to_seconds(t_us - start_us)
+        if tau >= done:
+            return wrap_angle(self._yaw + angle), 0.0
+        return wrap_angle(self._yaw + math.copysign(rate * tau, angle)), math.copysign(rate, angle)
+
+    def _turn_end_us(self) -> int:
+        angle, start_us = self._turn
+        return start_us + round(abs(angle) / self.params.yaw_rate_rad_s * 1e6)
 
     def _extra_clearance(self, odom: Odometry | None) -> float:
         """``clearance_sigmas`` × the largest horizontal 1σ of the position estimate [m], in steps of one planning
@@ -179,22 +241,24 @@ class WaypointTour:
 
     def _start_leg(self, t_us: int, here: np.ndarray, odom: Odometry | None = None) -> None:
         goal = self.goals[self._goal_index % len(self.goals)]
-        altitude = self.altitudes[(self._goal_index // len(self.goals)) % len(self.altitudes)]
-        extra = self._extra_clearance(odom)
-        if (altitude, extra) not in self._planners:
-            self._planners[(altitude, extra)] = self._planner_at(altitude, extra)
-        self.occupancy, self._graph, self._search = self._planners[(altitude, extra)]
+        lap_altitude = self.altitudes[(self._goal_index // len(self.goals)) % len(self.altitudes)]
+        altitude = float(goal[2]) if math.isfinite(goal[2]) else lap_altitude
+        cruise = max(float(here[2]), altitude)
+        self._yaw = self._turn_yaw(t_us)[0]
+        self._turn = (wrap_angle(float(goal[3]) - self._yaw) if math.isfinite(goal[3]) else 0.0, t_us)
+        self.occupancy, self._graph, self._search = self._planner(cruise, self._extra_clearance(odom))
         try:
-            xy = self.plan_leg(here[:2], goal)
+            xy = self.plan_leg(here[:2], goal[:2])
         except PlanningError:
             self.planning_failures += 1
             self._goal_index += 1  # skip an unreachable goal this round
             self._hold = here
-            self._stage, self._leg_start_us = _Stage.DWELLING, t_us
+            self._stage, self._leg_start_us, self._arrived_us = _Stage.DWELLING, t_us, t_us
             return
-        z = np.full((len(xy), 1), altitude)
-        z[0] = here[2]  # a new lap's altitude is reached along the first segment
-        self._leg = PathTrajectory(np.hstack([xy, z]), self._limits, self._yaw)
+        # climb in place, fly at the cruise altitude, descend over the goal (duplicates are dropped)
+        path = np.vstack([here, [here[0], here[1], cruise], np.column_stack([xy, np.full(len(xy), cruise)]),
+                          [goal[0], goal[1], altitude]])
+        self._leg = PathTrajectory(path, self._limits, self._yaw)
         self._leg_start_us = t_us
         self._stage = _Stage.FLYING
 
@@ -207,6 +271,7 @@ class WaypointTour:
             if commands is not None:
                 return CompanionOutputs(commands)
             self._yaw = yaw_of_quat(odom.orientation)
+            self._turn = (0.0, t)
             self._tour_start_us = t
             here = np.array([odom.position[0], odom.position[1], self.params.altitude_m])
             self._start_leg(t, here, odom)
@@ -227,17 +292,22 @@ class WaypointTour:
             if tau >= self._leg.duration:
                 self.legs_flown += 1
                 self._hold = self._leg.waypoints[-1].copy()
+                viewing = math.isfinite(self.goals[self._goal_index % len(self.goals)][3])
                 self._goal_index += 1
                 self._stage, self._leg_start_us = _Stage.DWELLING, t
+                self._arrived_us = max(t, self._turn_end_us())
+                self._look_around = self.params.look_around and not viewing
                 return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
             s = self._leg.sample(tau)
             return CompanionOutputs(setpoint=self._setpoint(t, s.position[0], s.velocity[0], s.acceleration[0]))
-        if tau >= self.params.dwell_s:
+        dwell = us_to_seconds(t - self._arrived_us)
+        if dwell >= self.params.dwell_s:
             self._start_leg(t, self._hold, odom)
             return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
-        if self.params.look_around and self.params.dwell_s > 0:
+        if self._look_around and self.params.dwell_s > 0 and dwell >= 0:
+            yaw, _ = self._turn_yaw(t)
             rate = 2 * math.pi / self.params.dwell_s
-            return CompanionOutputs(setpoint=self._setpoint(t, self._hold, yaw=wrap_angle(self._yaw + rate * tau),
+            return CompanionOutputs(setpoint=self._setpoint(t, self._hold, yaw=wrap_angle(yaw + rate * dwell),
                                                             yaw_rate=rate))
         return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
 
