@@ -233,11 +233,14 @@ def plan_views(positions_m: ArrayLike, yaws_rad: ArrayLike, samples: FaceSamples
     p = params or ViewPlanParams()
     pos = np.asarray(positions_m, float).reshape(-1, 3)
     yaw = np.asarray(yaws_rad, float).reshape(-1)
-    seen = visible_samples(pos, yaw, samples, boxes, camera or ViewCamera())
     n_s = len(samples)
-    coverable = seen.reshape(-1, n_s).any(axis=0) if seen.size else np.zeros(n_s, bool)
+    coverable = np.zeros(n_s, bool)
+    sets: list[NDArray[np.int64]] = []
+    for i0 in range(0, len(pos), 256):  # in chunks: the full (positions, yaws, samples) array can reach 100s of MB
+        seen = visible_samples(pos[i0:i0 + 256], yaw, samples, boxes, camera or ViewCamera())
+        coverable |= seen.reshape(-1, n_s).any(axis=0)
+        sets.extend(np.flatnonzero(seen[i, j]) for i in range(len(seen)) for j in range(len(yaw)))
     covered = np.zeros(n_s, bool) if already_seen is None else np.asarray(already_seen, bool).copy()
-    sets = [np.flatnonzero(seen[i, j]) for i in range(len(pos)) for j in range(len(yaw))]
     heap = [(-len(s), k) for k, s in enumerate(sets) if len(s)]
     heapq.heapify(heap)
     target = p.coverage_goal * int(coverable.sum())
