@@ -417,3 +417,36 @@ def test_same_seed_same_particles_bit_for_bit():
     (a, na), (b, nb), (c, _) = run(3), run(3), run(4)
     assert na == nb and np.array_equal(a, b)
     assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_scan_moments_are_the_prior_and_posterior_of_one_particle_set():
+    """``scan_moments`` (for the hybrid localization's information increment): None after an initialisation;
+    after a scan update the posterior is the estimate's own mean and covariance (no random poses injected yet),
+    the prior (after the motion model) is wider, and the filter's draws are those of a run that never reads
+    the moments."""
+    flight = Flight(loops=1)
+    runs = []
+    for read in (True, False):
+        rng = np.random.default_rng(3)
+        world, vo = World(rng), drifting_vo(rng)
+        amcl = Amcl(AmclParams(recovery_alpha_slow=0.0, recovery_alpha_fast=0.0), LikelihoodField(known_map()), rng)
+        amcl.initialise(flight.pose2d(0), np.diag([0.3**2, 0.3**2, 0.1**2]))
+        assert amcl.scan_moments is None
+        seen = []
+
+        def on_step(k, a, read=read, seen=seen):
+            if read and a.scan_moments is not None:
+                seen.append((a.scan_moments, a.estimate))
+
+        run_amcl(amcl, flight, world, vo, k1=int(30 * flight.rate_hz), on_step=on_step)
+        runs.append((amcl.particles.copy(), seen))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    seen = runs[0][1]
+    assert len(seen) >= 20
+    m, est = seen[0]
+    np.testing.assert_allclose(m.posterior_mean, [est.x, est.y, est.yaw], atol=1e-12)
+    np.testing.assert_allclose(m.posterior_covariance, est.covariance, atol=1e-12)
+    np.testing.assert_array_equal(m.odom_pose, est.odom_pose)
+    shrink = [np.trace(s.posterior_covariance[:2, :2]) / np.trace(s.prior_covariance[:2, :2]) for s, _ in seen]
+    assert np.median(shrink) < 0.8  # the scans inform
+    assert all(1.0 <= s.ess_posterior <= s.ess_prior <= s.n_particles + 1e-9 for s, _ in seen)

@@ -31,6 +31,13 @@ nav2 ``nav2_amcl``) for the pose ``x = (x, y, ψ)`` of ``base_link`` in ``map``:
 * **Estimate**: the particles are clustered on the xy histogram (8-connected occupied bins,
   ``scipy.ndimage.label``, like nav2's kd-tree clusters); the estimate is the weighted mean and covariance of
   the heaviest cluster (circular mean of the yaw).
+* **Scan moments** (for a fusion of what one scan brought, ``nav.hybrid_localization``): at each scan update
+  ``scan_moments`` holds the mean and covariance of the same particles — the estimate's cluster less the poses
+  the recovery injected at the last resampling — with their weights just before the scan (after the motion
+  model) and just after it (those of the estimate). Both are moments of one particle set, so ``Σ_post⁻¹ −
+  Σ_prior⁻¹`` approximates the information of that scan's likelihood alone; a sharp scan leaves few particles
+  with weight (``ess_posterior`` ≈ 10 of 500 is common), so the user must allow for their sampling noise.
+  Computing the moments draws no random number: the filter runs exactly as without them.
 
 The thesis gives no AMCL values: the defaults are nav2's (``min_particles`` 500, ``max_particles`` 2000,
 ``pf_err`` 0.05, α1…α5 0.2, ``update_min_d`` 0.25 m, ``update_min_a`` 0.2 rad, ``resample_interval`` 1) with
@@ -163,6 +170,34 @@ class PoseEstimate2D:
         return math.sqrt(max(0.0, float(np.linalg.eigvalsh(self.covariance[:2, :2])[-1])))
 
 
+@dataclass(frozen=True, eq=False)
+class ScanMoments:
+    """Weighted moments of the particles of one scan update (module docstring, "Scan moments"): ``(x, y, yaw)``
+    means [m, rad] and 3 × 3 covariances of the same ``n_particles`` particles with the weights before the
+    scan (``prior_*``: after the motion model) and after it (``posterior_*``); ``ess_*`` the effective sample
+    sizes ``1 / Σ w²`` of the two weightings; ``odom_pose`` the odometry pose ``(x, y, yaw)`` of both."""
+
+    t_us: int
+    prior_mean: Array
+    prior_covariance: Array
+    posterior_mean: Array
+    posterior_covariance: Array
+    n_particles: int
+    ess_prior: float
+    ess_posterior: float
+    odom_pose: Array
+
+
+def weighted_moments(q: Array, w: Array) -> tuple[Array, Array]:
+    """Mean (circular for the yaw) and covariance of the poses ``q`` (n, 3) with weights ``w`` summing to 1."""
+    yaw = math.atan2(float(w @ np.sin(q[:, 2])), float(w @ np.cos(q[:, 2])))
+    mean = np.array([float(w @ q[:, 0]), float(w @ q[:, 1]), yaw])
+    dev = q - mean
+    dev[:, 2] = wrap(dev[:, 2])
+    cov = (dev * w[:, None]).T @ dev
+    return mean, 0.5 * (cov + cov.T)
+
+
 @dataclass
 class AmclCounts:
     """Filter updates, skipped scans (below the update thresholds), motion-only updates (too few beams),
@@ -197,6 +232,8 @@ class Amcl:
         self._log_w_fast: float | None = None
         self._z = float(norm.ppf(1.0 - params.kld_delta))
         self._estimate: PoseEstimate2D | None = None
+        self._moments: ScanMoments | None = None
+        self._injected = np.zeros(0, dtype=bool)  # particles drawn by the recovery at the last resampling
         self._t_us = 0
 
     # --- initialisation -------------------------------------------------------------------------------------
@@ -213,7 +250,9 @@ class Amcl:
         self._since_resample = 0
         self._log_w_slow = self._log_w_fast = None
         self._t_us = int(t_us)
-        self._estimate = self._compute_estimate()
+        self._injected = np.zeros(len(particles), dtype=bool)
+        self._moments = None
+        self._estimate, _ = self._compute_estimate()
 
     def initialise(self, mean: ArrayLike, covariance: ArrayLike | None = None, odom_pose: ArrayLike | None = None,
                    t_us: int = 0) -> None:
@@ -297,12 +336,14 @@ class Amcl:
         cand = systematic_resample(self.weights, p.max_particles, self.rng)
         n = self._kld_size(self.rng.permutation(cand))
         new = self.particles[systematic_resample(self.weights, n, self.rng)]
+        self._injected = np.zeros(n, dtype=bool)
         if inject_probability > 0.0:
             swap = self.rng.random(n) < inject_probability
             k = int(np.count_nonzero(swap))
             if k:
                 new[swap] = self.field.sample_free_poses(k, self.rng)
                 self.counts.injected += k
+                self._injected = swap
         self.particles = new
         self.weights = np.full(n, 1.0 / n)
         self.counts.resamples += 1
@@ -349,28 +390,44 @@ class Amcl:
         self._t_us = t
         if scan is None or scan.n_valid < p.min_valid_beams:
             self.counts.motion_only += 1
-            self._estimate = self._compute_estimate()
+            self._estimate, _ = self._compute_estimate()
+            self._moments = None
             return False
         self._force = False
         log_w = self.log_likelihoods(scan)
         inject = self._recovery(log_w, scan.n_valid)
+        w_prior = self.weights
         lw = log_w + np.log(self.weights)
         lw -= lw.max()
         w = np.exp(lw)
         self.weights = w / w.sum()
         self.counts.updates += 1
         self._since_resample += 1
+        self._estimate, sel = self._compute_estimate()  # from the weighted set, before resampling
+        self._moments = self._scan_moments(w_prior, sel & ~self._injected)
+        self._injected = np.zeros(len(self.particles), dtype=bool)  # weighted by a scan now: AMCL's own
         if self._since_resample >= p.resample_interval:
-            self._estimate = self._compute_estimate()  # from the weighted set, before resampling
             self._resample(inject)
             self._since_resample = 0
             self.counts.last_inject_probability = inject
-        else:
-            self._estimate = self._compute_estimate()
         return True
 
     # --- outputs ----------------------------------------------------------------------------------------------
-    def _compute_estimate(self) -> PoseEstimate2D:
+    def _scan_moments(self, w_prior: Array, sel: NDArray[np.bool_]) -> ScanMoments | None:
+        """The moments of the particles ``sel`` with the weights before (``w_prior``) and after the scan."""
+        q = self.particles[sel]
+        wa, wb = w_prior[sel], self.weights[sel]
+        sa, sb = float(wa.sum()), float(wb.sum())
+        if len(q) < 2 or not (sa > 0.0 and sb > 0.0):
+            return None
+        wa, wb = wa / sa, wb / sb
+        ma, ca = weighted_moments(q, wa)
+        mb, cb = weighted_moments(q, wb)
+        odom = self._odom_ref.copy() if self._odom_ref is not None else np.full(3, np.nan)
+        return ScanMoments(self._t_us, ma, ca, mb, cb, len(q), 1.0 / float(wa @ wa), 1.0 / float(wb @ wb), odom)
+
+    def _compute_estimate(self) -> tuple[PoseEstimate2D, NDArray[np.bool_]]:
+        """The estimate (module docstring) and the mask of the particles of its cluster."""
         p = self.params
         q, w = self.particles, self.weights
         ox, oy, x1, y1 = self.field.grid.extent_xy
@@ -384,18 +441,18 @@ class Amcl:
         share = np.bincount(lab, weights=w, minlength=n_lab + 1)
         best = int(np.argmax(share[1:]) + 1) if n_lab else 0
         sel = lab == best
-        ws = w[sel] / max(share[best], 1e-300)
-        qs = q[sel]
-        yaw = math.atan2(float(ws @ np.sin(qs[:, 2])), float(ws @ np.cos(qs[:, 2])))
-        mean = np.array([float(ws @ qs[:, 0]), float(ws @ qs[:, 1]), yaw])
-        dev = qs - mean
-        dev[:, 2] = wrap(dev[:, 2])
-        cov = (dev * ws[:, None]).T @ dev
+        mean, cov = weighted_moments(q[sel], w[sel] / max(share[best], 1e-300))
         odom = self._odom_ref.copy() if self._odom_ref is not None else np.full(3, np.nan)
-        return PoseEstimate2D(self._t_us, mean[0], mean[1], mean[2], 0.5 * (cov + cov.T), float(share[best]),
-                              int(n_lab), len(q), odom)
+        return PoseEstimate2D(self._t_us, mean[0], mean[1], mean[2], cov, float(share[best]), int(n_lab), len(q),
+                              odom), sel
 
     @property
     def estimate(self) -> PoseEstimate2D | None:
         """The last estimate (None before initialisation)."""
         return self._estimate if self.initialised else None
+
+    @property
+    def scan_moments(self) -> ScanMoments | None:
+        """The prior and posterior moments of the last scan update (module docstring), None after an
+        initialisation or a motion-only update (and when the cluster has fewer than 2 usable particles)."""
+        return self._moments if self.initialised else None

@@ -10,13 +10,29 @@ a random walk (4.12–4.13, ``Q = W Δt``). Algorithm 4, per input:
   re-initialised around the corrected pose (``x_amcl ← x̂``): mean ``(p_OB + b, ψ)`` with covariance ``P`` plus
   ``reinit_sigma_min_m``² and the yaw ``ψ`` = VO yaw plus the last AMCL yaw offset, 1σ
   ``reinit_yaw_sigma_rad``.
-* **AMCL** ``z_amcl`` (``nav.amcl`` on the scan of a point cloud, ``nav.scan``): ``z = p_MB,amcl − p_OB`` with
-  ``R`` the AMCL xy covariance plus ``amcl_sigma_min_m``², ``H = I``; fused with the χ² gate of eq. 4.25
-  (``EKF_or``; the thesis does not say how ``R`` is chosen). AMCL is re-seeded from this filter and is
-  recursive, so its estimates are not independent of ``x̂``: the Kalman update re-counts scans and ``P`` is
-  optimistic (see ``fuse_amcl``). Estimates whose σ exceeds ``amcl_sigma_max_m``
-  (not converged, or a multi-modal cloud) are rejected outright. AMCL is started at the first cloud around the
-  current estimate when no marker has done it.
+* **AMCL** ``z_amcl`` (``nav.amcl`` on the scan of a point cloud, ``nav.scan``), fused with the χ² gate of
+  eq. 4.25 (``EKF_or``; the thesis does not say how ``R`` is chosen). AMCL is recursive and re-seeded from
+  this filter, so its posterior holds ``x̂``/``P`` and every earlier scan: fused as an independent measurement
+  (``R`` = its covariance) it made ``P`` optimistic (σ 0.5 → 0.1 m along a corridor the scans cannot see).
+  Only what each scan brought is fused (information increment, "channel filter"): from the particles of the
+  estimate's cluster just before the scan (after the motion model) and just after it (``Amcl.scan_moments``,
+  one particle set), ``Λ = Σ_post⁻¹ − Σ_prior⁻¹`` and ``z_eq = Λ⁻¹ (Σ_post⁻¹ μ_post − Σ_prior⁻¹ μ_prior)`` in
+  (x, y, ψ), as a measurement of ``(b + p_OB, ψ)`` at the estimate's odometry pose. The yaw, not in this
+  filter, enters with AMCL's prior variance and is dropped after the update (in 3-D: the xy marginals alone
+  would turn the prior's x–y–ψ correlations into information). Guards: the increment is decomposed in the
+  prior-whitened frame (posterior/prior variance ratios ``r``); a direction counts only where ``r`` is below
+  the ``amcl_info_alpha`` quantile of its sampling distribution without information (``(ESS − 1) r ~
+  χ²(ESS − 1)``), since keeping every ``r < 1`` makes information out of the particles' sampling noise; the
+  posterior covariance is bias-corrected for its ESS; ``amcl_sigma_min_m``² is added to ``R`` (consecutive
+  scans see the same unmapped poles and map errors). A scan with no such direction is skipped and counted
+  (``amcl_no_information``). Handled: the recovery's random poses (left out of both moments: AMCL's prior is
+  then not the filter's), resampling and KLD resizing between updates (both moments come from the set of that
+  update), a marker re-initialisation (AMCL's prior is then ``x̂``/``P``, so the first increment is the scan's
+  information). Not removed: AMCL's sets are clumpy (few ancestors survive a sharp scan), so the sampling
+  noise exceeds what the ESS says and some information still leaks into directions the scans do not see
+  (``tests/nav/test_nav_hybrid.py``, corridor: mean NEES 3.1 instead of 2, the former fusion 28).
+  Estimates whose σ exceeds ``amcl_sigma_max_m`` (not converged, or a multi-modal cloud) are rejected
+  outright. AMCL is started at the first cloud around the current estimate when no marker has done it.
 
 Timing: every reading comes with the odometry at its time (within ``max_sync_s``). The odometry advances the
 filter time; a camera reading that arrives later with an older stamp (up to ``max_delay_s``) is fused at the
@@ -37,16 +53,18 @@ import logging
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.stats import chi2
 
 from uavgnc.core.detections import MarkerDetection
 from uavgnc.core.messages import Odometry, PointCloud, TransformStamped
 from uavgnc.core.params import check_positive, unit
 from uavgnc.core.rotations import quat_to_rotmat, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
-from uavgnc.nav.amcl import Amcl, AmclParams, PoseEstimate2D
+from uavgnc.nav.amcl import Amcl, AmclParams, PoseEstimate2D, ScanMoments
 from uavgnc.nav.gating import GateResult, all_finite, gated_update
 from uavgnc.nav.likelihood_field import LikelihoodField, LikelihoodFieldParams, OccupancyMap2D
 from uavgnc.nav.marker_localization import Box
@@ -54,6 +72,7 @@ from uavgnc.nav.scan import Scan2D, ScanParams, make_scan
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
+_MIN_VARIANCE = 1e-12  # a particle covariance eigenvalue [m², rad²] below this: the set has collapsed
 
 
 @dataclass(frozen=True)
@@ -65,8 +84,10 @@ class HybridLocalizerParams:
     marker_sigma_m: float = unit("m", 0.05, "1σ of the ArUco position t_CT when the detection has no covariance")
     marker_sigma_floor_m: float = unit("m", 0.0, "1σ added to a detection's PnP covariance (extrinsics, sync)")
     height_sigma_m: float = unit("m", 0.1, "1σ of the (not estimated) height bias b_z in the ArUco model")
-    amcl_sigma_min_m: float = unit("m", 0.1, "1σ added to the AMCL xy σ in R (the particle spread is optimistic)")
+    amcl_sigma_min_m: float = unit("m", 0.1, "1σ added to the xy σ of a scan's information increment in R")
     amcl_sigma_max_m: float = unit("m", 1.0, "AMCL estimates with a larger 1σ are rejected (not converged)")
+    amcl_info_alpha: float = unit("", 0.01, "a scan informs a direction if var_post/var_prior is below this "
+                                  "quantile of its sampling distribution without information")
     gate_probability: float = unit("", 0.95, "χ² quantile of the gate (eq. 4.25)")
     reinit_sigma_min_m: float = unit("m", 0.1, "1σ added to the xy σ of the AMCL re-initialisation")
     reinit_yaw_sigma_rad: float = unit("rad", math.radians(5.0), "yaw 1σ of the AMCL re-initialisation")
@@ -79,11 +100,14 @@ class HybridLocalizerParams:
     def __post_init__(self) -> None:
         check_positive("HybridLocalizerParams", drift_psd_xy=self.drift_psd_xy, initial_sigma_m=self.initial_sigma_m,
                        marker_sigma_m=self.marker_sigma_m, height_sigma_m=self.height_sigma_m,
-                       amcl_sigma_min_m=self.amcl_sigma_min_m, reinit_sigma_min_m=self.reinit_sigma_min_m,
+                       amcl_sigma_min_m=self.amcl_sigma_min_m,
+                       reinit_sigma_min_m=self.reinit_sigma_min_m,
                        reinit_yaw_sigma_rad=self.reinit_yaw_sigma_rad, initial_yaw_sigma_rad=self.initial_yaw_sigma_rad,
                        max_sync_s=self.max_sync_s, max_delay_s=self.max_delay_s)
         if not self.amcl_sigma_max_m > self.amcl_sigma_min_m:
             raise ValueError("HybridLocalizerParams.amcl_sigma_max_m must exceed amcl_sigma_min_m (inf allowed)")
+        if not 0.0 < self.amcl_info_alpha < 1.0:
+            raise ValueError(f"HybridLocalizerParams.amcl_info_alpha must be in (0, 1), got {self.amcl_info_alpha}")
         if not 0.0 < self.gate_probability < 1.0:
             raise ValueError(f"HybridLocalizerParams.gate_probability must be in (0, 1), got {self.gate_probability}")
 
@@ -97,10 +121,21 @@ class HybridCounts:
     amcl_accepted: int = 0
     amcl_rejected: int = 0
     amcl_not_updated: int = 0
+    amcl_no_information: int = 0
     amcl_reinitialised: int = 0
     clouds: int = 0
     invalid: int = 0
     markers_used: set[int] = field(default_factory=set)
+
+
+def _chi2_ratio_quantile(dof: float, alpha: float) -> float:
+    """The ``alpha`` quantile of ``χ²(dof) / dof`` (cached: the ESS takes few distinct values at 1/16 steps)."""
+    return _chi2_ratio_cached(round(dof * 16.0) / 16.0, alpha)
+
+
+@lru_cache(maxsize=4096)
+def _chi2_ratio_cached(dof: float, alpha: float) -> float:
+    return float(chi2.ppf(alpha, dof)) / dof
 
 
 def _pose2d(odom: Odometry) -> Array:
@@ -133,6 +168,7 @@ class HybridLocalizer:
         self.counts = HybridCounts()
         self.last_scan: Scan2D | None = None
         self.last_amcl: PoseEstimate2D | None = None
+        self.last_increment: tuple[Array, Array, Array, float] | None = None  # amcl_increment of the last fused scan
         self._yaw_offset = 0.0  # ψ_MB − ψ_OB from the last accepted AMCL estimate [rad]
         self._last_cloud_us: int | None = None
         self._last_marker_us: int | None = None
@@ -277,22 +313,72 @@ class HybridLocalizer:
         est = self.amcl.estimate
         assert est is not None
         self.last_amcl = est
-        return self.fuse_amcl(est)
+        return self.fuse_amcl(est, self.amcl.scan_moments)
 
-    def fuse_amcl(self, est: PoseEstimate2D) -> GateResult:
-        """Fuse one AMCL estimate (``z = p_MB − p_OB`` at its odometry pose) with the χ² gate."""
+    def amcl_increment(self, moments: ScanMoments) -> tuple[Array, Array, Array, float] | None:
+        """The information one AMCL scan brought (module docstring): ``(H, z, R, var_yaw)``, a pseudo-measurement
+        ``z = H s + v``, ``v ~ N(0, R)``, of ``s = (b_x, b_y, δψ)`` with ``δψ`` the yaw less AMCL's prior yaw
+        (prior variance ``var_yaw``), on the k = 1…3 directions (rows of ``H``) where the scan shrank the
+        particle spread by more than the sampling noise; None if it brought none (or the moments are
+        degenerate)."""
+        p = self.params
+        Sa = 0.5 * (moments.prior_covariance + moments.prior_covariance.T)
+        Sb = 0.5 * (moments.posterior_covariance + moments.posterior_covariance.T)
+        ess = moments.ess_posterior
+        if not (all_finite(Sa, Sb, moments.prior_mean, moments.posterior_mean, moments.odom_pose) and ess >= 2.0):
+            return None
+        if min(float(np.linalg.eigvalsh(Sa)[0]), float(np.linalg.eigvalsh(Sb)[0])) <= _MIN_VARIANCE:
+            return None  # a collapsed particle set: its covariance is no information
+        Sb = Sb * ess / (ess - 1.0)  # unbiased weighted covariance (reliability weights)
+        # Whitened by the prior (Σ_prior = L L^T): L⁻¹ Σ_post L⁻ᵀ = V diag(r) V^T, so with T = L⁻ᵀ V,
+        # Λ = Σ_post⁻¹ − Σ_prior⁻¹ = T diag(1/r − 1) T^T: T_i^T x is measured with variance r_i / (1 − r_i).
+        # In 3-D: the xy marginals would turn the prior's x–y–ψ correlations into information about x.
+        Li = np.linalg.inv(np.linalg.cholesky(Sa))
+        M = Li @ Sb @ Li.T
+        r, V = np.linalg.eigh(0.5 * (M + M.T))
+        # Without information (ESS − 1) r ~ χ²(ESS − 1) (a weighted subsample of the prior): keeping the draws
+        # below 1 would make information out of the sampling noise, so a direction counts only where r is below
+        # the amcl_info_alpha quantile.
+        keep = r < _chi2_ratio_quantile(ess - 1.0, p.amcl_info_alpha)
+        if not np.any(keep):
+            return None
+        rk = r[keep]
+        H = (Li.T @ V[:, keep]).T  # rows T_i^T
+        d = moments.posterior_mean - moments.prior_mean
+        d[2] = wrap_angle(float(d[2]))
+        # T_i^T z_eq, z_eq = Λ⁻¹ (Σ_post⁻¹ μ_post − Σ_prior⁻¹ μ_prior) = μ_prior + (T_i^T Δμ) / (1 − r_i); as a
+        # measurement of s: the pose is (b + p_OB, ψ_prior + δψ).
+        s0 = np.array([moments.prior_mean[0] - moments.odom_pose[0], moments.prior_mean[1] - moments.odom_pose[1],
+                       0.0])
+        z = H @ s0 + (H @ d) / (1.0 - rk)
+        R = np.diag(rk / (1.0 - rk)) + H[:, :2] @ H[:, :2].T * p.amcl_sigma_min_m**2
+        return H, z, R, float(Sa[2, 2])
+
+    def fuse_amcl(self, est: PoseEstimate2D, moments: ScanMoments | None) -> GateResult:
+        """Fuse what one AMCL scan update brought (``moments``, ``Amcl.scan_moments``) as a pseudo-measurement
+        of ``b`` with the χ² gate; ``est`` (the AMCL estimate) decides convergence and gives the yaw offset."""
         if not (all_finite(est.xy, est.covariance, est.odom_pose) and math.isfinite(est.yaw)):
             return self._invalid("non-finite AMCL estimate")
         if est.sigma_xy_m > self.params.amcl_sigma_max_m:
             self.counts.amcl_rejected += 1
             return GateResult(False, math.nan, math.nan, np.full(2, math.nan), "amcl not converged")
-        z = est.xy - est.odom_pose[:2]
-        R = est.covariance[:2, :2] + np.eye(2) * self.params.amcl_sigma_min_m**2
-        # Known limitation: AMCL is re-seeded from this filter and is recursive, so its estimates are correlated
-        # with x̂ and with each other, and this Kalman update re-counts the same scans (P shrinks too fast).
-        # Covariance intersection fixes the consistency but doubled the closed-loop error (8 -> 17 cm RMSE,
-        # 2.3 m excursions on LDC 2022); the information-increment fusion is still to be done.
-        self.x, self.P, res = gated_update(self.x, self.P, z - self.x, np.eye(2), R, self.params.gate_probability)
+        # Algorithm 4 fuses z_amcl with EKF_or but the thesis does not say how R is chosen. AMCL's posterior is
+        # no independent measurement: it holds this filter's x̂/P (its seed) and every earlier scan, and fusing
+        # it with R = its covariance made P optimistic. Only the scan's own information increment is fused
+        # (channel filter): R_eq⁻¹ = Σ_post⁻¹ − Σ_prior⁻¹ of one particle set (``amcl_increment``).
+        inc = self.amcl_increment(moments) if moments is not None else None
+        if inc is None:
+            self.counts.amcl_no_information += 1
+            return GateResult(False, math.nan, math.nan, np.full(2, math.nan), "amcl scan without information")
+        H, z, R, var_yaw = inc
+        self.last_increment = inc
+        # the yaw (not in this filter) enters with AMCL's prior variance, independent of b, and is dropped after
+        xa = np.array([self.x[0], self.x[1], 0.0])
+        Pa = np.zeros((3, 3))
+        Pa[:2, :2] = self.P
+        Pa[2, 2] = var_yaw
+        xa, Pa, res = gated_update(xa, Pa, z - H @ xa, H, R, self.params.gate_probability)
+        self.x, self.P = xa[:2].copy(), Pa[:2, :2].copy()
         if res.accepted:
             self.counts.amcl_accepted += 1
             self._yaw_offset = wrap_angle(est.yaw - float(est.odom_pose[2]))
