@@ -18,6 +18,7 @@ from uavgnc.harness.localization_run import (
 )
 from uavgnc.io.arena_yaml import load_arena
 from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
+from uavgnc.nav.marker_localization import MarkerLocalizerParams
 
 
 @pytest.fixture(autouse=True)
@@ -50,9 +51,10 @@ def test_ten_minute_ldc_flight_maps_the_arena_within_the_issue_7_bounds():
     that see 98 % of the coverable faces) and the pads; the OctoMap is built from the ZED clouds at the
     localized pose.
 
-    Measured (seed 0): localization 9.0 cm / 0.7 cm RMSE while the VO is 0.54 m off; map recall 97.5 %,
-    precision 97.3 %, 0.33 % of free voxels occupied (before the view planning, a survey with full turns over
-    every goal and laps at 1.5 and 2.4 m: 88.6 %)."""
+    Measured (seed 0): localization 7.9 cm / 0.7 cm RMSE while the VO is 0.52 m off (9.5 cm without the
+    heading drift in the filter, the thesis' Assumption 1); map recall 98.1 %, precision 98.0 %, 0.25 % of free
+    voxels occupied (before the view planning, a survey with full turns over every goal and laps at 1.5 and
+    2.4 m: 88.6 %)."""
     m = _ten_minute_mapping_flight("ldc")
     assert m["map_recall"] >= 0.95  # issue 7 target
 
@@ -64,12 +66,28 @@ def test_ten_minute_ldc2021_flight_with_the_black_wall_keeps_the_localization_an
     (4.7 % of the scored surface) and the part of the wall behind b2 cannot be seen from anywhere else: ~94.5 %
     is the most a flight that stays out of the strip can find.
 
-    Measured (seed 0): localization 9.5 cm / 1.0 cm RMSE against 0.83 m of VO error, 5 marker re-acquisitions
+    Measured (seed 0): localization 9.3 cm / 0.9 cm RMSE against 0.72 m of VO error, one marker re-acquisition
     (markers rejected for 1 s after the VO jumped near the wall, ``MarkerLocalizer``); map recall 92.7 %,
-    precision 98.5 %, 0.19 % of free voxels occupied."""
+    precision 98.7 %, 0.16 % of free voxels occupied."""
     m = _ten_minute_mapping_flight("ldc2021")
     assert m["map_recall"] >= 0.90
     assert m["map_view_coverable"] < 0.92  # b2's south face is out of reach (0.96 without the black wall)
+
+
+def test_a_vo_drifting_three_times_faster_is_corrected_with_the_heading_drift_in_the_filter():
+    """Stress: the ZED's drift ×3 (random walk and heading, seed 1) on the pad tour, the filter's PSDs ×9. With
+    the thesis' translation-only state (Assumption 1) the heading error turned the legs between pads into
+    0.7 m of cross-track error and ROG-2 hit box b3 at 149 s; with ψ_MO estimated the 10-minute flight ends
+    without contact, 10.9 cm RMSE while the VO is 3.7 m off (4 minutes here)."""
+    scale = 3.0
+    lp = MarkerLocalizerParams(drift_psd_xy=1e-3 * scale**2, drift_psd_z=1e-3 * scale**2, estimate_yaw=True,
+                               drift_psd_yaw=1e-5 * scale**2)
+    run = build_marker_localization_run(load_arena("ldc2021"), LocalizationRunParams(
+        duration_s=240.0, seed=1, vo_drift_scale=scale, localizer=lp))
+    result = run.run()
+    m = localization_metrics(run, result)
+    assert not result.crashed
+    assert m["loc_rmse_horizontal_m"] <= 0.15 and m["vo_rmse_horizontal_m"] > 1.0
 
 
 @pytest.mark.parametrize(("shape", "vehicle", "bound_m"), [

@@ -194,6 +194,53 @@ def test_markers_rejected_after_a_vo_jump_are_reacquired():
     assert kf.counts.marker_rejected < 25
 
 
+def rotated_vo_flight(params, yaw_rate_rad_s=math.radians(3.0) / 120.0, duration_s=240.0):
+    """Pad-to-pad legs (pads 6 m apart, hovers over them) on a VO whose frame turns at ``yaw_rate_rad_s`` (the
+    ZED's heading drift, Fig. 4.7, here 3° in 120 s) and whose origin drifts slowly; returns the filter, the
+    horizontal map-position errors and the true heading drift."""
+    rng = np.random.default_rng(11)
+    pads = {1: np.array([0.0, 0.0, 0.0]), 2: np.array([6.0, 0.0, 0.0]), 3: np.array([6.0, 6.0, 0.0]),
+            4: np.array([0.0, 6.0, 0.0])}
+    kf = MarkerLocalizer(params, pads, CAMS, (), initial_bias=(0, 0, 0), t_us=0)
+    corners = [pads[k][:2] for k in (1, 2, 3, 4)]
+    err, dt = [], 0.05
+    b = np.zeros(3)
+    psi = 0.0
+    for k in range(1, int(duration_s / dt)):
+        t = k * dt
+        t_us = round(t * 1e6)
+        psi = yaw_rate_rad_s * t
+        b = b + rng.normal(0.0, math.sqrt(1e-4 * dt), 3)
+        leg, s = divmod(t / 20.0, 1.0)  # 20 s per leg: 8 s hover, 12 s flight
+        a, c = corners[int(leg) % 4], corners[(int(leg) + 1) % 4]
+        xy = a + (c - a) * min(max((s - 0.4) / 0.6, 0.0), 1.0)
+        p_MB = np.array([xy[0], xy[1], 1.5])
+        q_MB = np.array([1.0, 0, 0, 0])
+        R_MO = np.array([[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0], [0, 0, 1]])
+        o = odom(t_us, R_MO.T @ (p_MB - b), rotmat_to_quat(R_MO.T @ quat_to_rotmat(q_MB)))
+        if k % 3 == 0:
+            for mid, t_MT in pads.items():
+                if np.hypot(*(t_MT[:2] - p_MB[:2])) < 1.0:
+                    kf.update_marker(marker_det(t_us, mid, t_MT, p_MB, q_MB, rng, 0.02), o)
+        err.append(np.linalg.norm(kf.map_position(o)[:2] - p_MB[:2]))
+    return kf, np.array(err), psi
+
+
+def test_estimating_the_heading_drift_removes_the_cross_track_error_between_pads():
+    """Beyond Assumption 1: with the VO frame turning by 6° in 240 s, every 6 m leg ends up to 0.6 m off
+    across the track with the thesis' translation-only state, corrected only at the next pad; with ψ_MO in the
+    state the error between pads stays at a few centimetres and ψ_MO follows the true drift."""
+    thesis, err_thesis, _ = rotated_vo_flight(MarkerLocalizerParams(drift_psd_xy=1e-3))
+    yawed, err_yaw, psi = rotated_vo_flight(MarkerLocalizerParams(drift_psd_xy=1e-3, estimate_yaw=True))
+    late = slice(len(err_yaw) // 2, None)
+    assert thesis.yaw_rad == 0.0 and len(thesis.x) == 3
+    assert math.degrees(abs(yawed.yaw_rad - psi)) < 1.0  # a ramp: the random walk lags it a little
+    assert np.sqrt(np.mean(err_thesis[late] ** 2)) > 3 * np.sqrt(np.mean(err_yaw[late] ** 2))
+    assert err_yaw[late].max() < 0.1 < err_thesis[late].max()
+    q = yawed.transform().rotation  # the published map → odom edge carries ψ_MO
+    assert 2 * math.atan2(q[3], q[0]) == pytest.approx(yawed.yaw_rad)
+
+
 def test_bad_input_is_logged_rejected_and_filter_stays_finite(caplog):
     rng = np.random.default_rng(3)
     kf = MarkerLocalizer(MarkerLocalizerParams(), {1: (0.0, 0.0, 0.0)}, CAMS, BOXES, t_us=0)

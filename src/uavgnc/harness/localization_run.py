@@ -62,7 +62,7 @@ class LocalizationRunParams:
     duration_s: float = 600.0
     seed: int = 0
     tour: TourParams = field(default_factory=TourParams)
-    localizer: MarkerLocalizerParams = field(default_factory=MarkerLocalizerParams)
+    localizer: MarkerLocalizerParams = field(default_factory=lambda: MarkerLocalizerParams(estimate_yaw=True))
     black_wall: bool | None = None  # the VO zone of the south-net black wall; None: the arena's (ldc2021 has it)
     vo_drift_scale: float = 1.0  # ×K and × yaw drift of the ZED model (Fig. 4.21: "deliberately high noise")
     mapping: bool = False  # build the OctoMap from geometric ZED clouds at the localized pose (and look around)

@@ -5,9 +5,11 @@ localization KF (``nav.marker_localization``, eq. 4.12–4.25) estimates the dri
 pads and the laser altimeter and publishes the ``map → odom`` TF edge (Fig. 4.16: it replaces RTAB-Map's).
 ``MapFrameFlight`` wraps any map-frame companion program (a mission written against the known map) so that:
 
-* it sees its odometry in ``map``: ``p_MB = b_MO + p_OB`` (Assumption 1: ``R_MO = I``, so orientation and
-  velocities are unchanged);
-* its position set-points are sent to the flight controller in ``odom``: ``p_O = p_M − b_MO``;
+* it sees its odometry in ``map``: ``p_MB = R_MO p_OB + b_MO``, ``q_MB = q_MO ⊗ q_OB`` (``R_MO = I`` by
+  Assumption 1 unless the filter estimates the heading drift too, ``MarkerLocalizerParams.estimate_yaw``; the
+  body-frame velocities are unchanged);
+* its set-points are sent to the flight controller in ``odom``: ``p_O = R_MOᵀ (p_M − b_MO)``, velocity and
+  acceleration rotated by ``R_MOᵀ``, yaw ``ψ_M − ψ_MO``;
 * marker detections and altimeter readings are fused at their own time stamps, against the EKF2 pose of that
   instant (``OdometryHistory``), in time order, before the inner program runs. Like EKF2's delayed fusion
   horizon (Fig. A.1), readings wait ``fusion_delay_us`` in a buffer so that a camera frame delivered late
@@ -35,7 +37,7 @@ from numpy.typing import NDArray
 
 from uavgnc.core.detections import MarkerDetection, PoleDetection, QrDetection
 from uavgnc.core.messages import Odometry, PointCloud, Range, TrajectorySetpoint, TransformStamped
-from uavgnc.core.rotations import quat_normalize
+from uavgnc.core.rotations import quat_mul, quat_normalize, quat_to_rotmat, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.mission.companion import Companion, CompanionInputs, CompanionOutputs
 from uavgnc.nav.ekf_slam import EkfSlam
@@ -140,7 +142,7 @@ class MarkerMapSource:
 
     @property
     def covariance(self) -> NDArray[np.float64]:
-        return self.localizer.P.copy()
+        return self.localizer.bias_covariance
 
     def transform(self, t_us: int) -> TransformStamped:
         return self.localizer.transform(t_us)
@@ -236,13 +238,16 @@ class CloudMapping:
     cloud_topic: str
     skipped: int = 0  # clouds of an unknown camera
 
-    def insert(self, cloud: PointCloud, odom: Odometry, b_MO: NDArray[np.float64]) -> None:
+    def insert(self, cloud: PointCloud, odom: Odometry, T_MO: Transform) -> None:
         T_BC = self.cameras.get(cloud.frame_id)
         if T_BC is None:
             self.skipped += 1
             return
-        T_MB = Transform(np.asarray(odom.position) + b_MO, odom.orientation)  # R_MO = I (Assumption 1)
-        self.mapper.insert_point_cloud(cloud, T_MB @ T_BC)
+        self.mapper.insert_point_cloud(cloud, T_MO @ Transform(np.asarray(odom.position), odom.orientation) @ T_BC)
+
+
+def _transform(edge: TransformStamped) -> Transform:
+    return Transform(np.asarray(edge.translation, float), np.asarray(edge.rotation, float))
 
 
 class MapFrameFlight:
@@ -282,20 +287,24 @@ class MapFrameFlight:
         if odom is not None:
             self.history.add(odom)
         self._fuse(inputs.t_us, inputs.messages)
-        b = self.source.bias
+        edge = self.source.transform(inputs.t_us)
+        T_MO = _transform(edge)
+        R_MO = quat_to_rotmat(T_MO.rotation)
         inner_messages = tuple((t, m) for t, m in inputs.messages if t in self._inner_topics)
         map_odom = None
-        if odom is not None:  # p_MB = b_MO + p_OB; its covariance adds the filter's to the estimator's
+        if odom is not None:  # p_MB = R_MO p_OB + b_MO; its covariance adds the filter's to the estimator's
             cov = np.zeros((6, 6)) if odom.pose_covariance is None else np.array(odom.pose_covariance, float)
-            cov[:3, :3] += self.source.covariance
-            map_odom = dataclasses.replace(odom, position=np.asarray(odom.position) + b, frame_id="map",
+            cov[:3, :3] = R_MO @ cov[:3, :3] @ R_MO.T + self.source.covariance
+            map_odom = dataclasses.replace(odom, position=T_MO.apply(odom.position),
+                                           orientation=quat_mul(T_MO.rotation, odom.orientation), frame_id="map",
                                            pose_covariance=cov)
         out = self.inner.step(dataclasses.replace(inputs, odometry=map_odom, messages=inner_messages))
         sp = out.setpoint
         if sp is not None:
-            sp = TrajectorySetpoint(sp.t_us, np.asarray(sp.position) - b, sp.velocity, sp.acceleration, sp.yaw,
-                                    sp.yaw_rate)
-        return CompanionOutputs(out.commands, sp, (*out.transforms, self.source.transform(inputs.t_us)), out.vision)
+            sp = TrajectorySetpoint(sp.t_us, T_MO.apply_inverse(sp.position), R_MO.T @ np.asarray(sp.velocity),
+                                    R_MO.T @ np.asarray(sp.acceleration),
+                                    sp.yaw - yaw_of_quat(T_MO.rotation), sp.yaw_rate)
+        return CompanionOutputs(out.commands, sp, (*out.transforms, edge), out.vision)
 
     def _fuse(self, now_us: int, messages: Sequence[tuple[str, object]]) -> None:
         for topic, message in messages:
@@ -314,4 +323,4 @@ class MapFrameFlight:
             if topic in self._source_topics:
                 self.source.fuse(topic, message, odom)
             if self.mapping is not None and topic == self.mapping.cloud_topic and isinstance(message, PointCloud):
-                self.mapping.insert(message, odom, self.source.bias)
+                self.mapping.insert(message, odom, _transform(self.source.transform(t_us)))

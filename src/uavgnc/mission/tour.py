@@ -196,6 +196,8 @@ class WaypointTour:
         start, goal = self.grid.cell_of(from_xy), self.grid.cell_of(to_xy)
         if self.occupancy[start]:  # drifted into the inflated band: leave it by the nearest free cell
             free = np.argwhere(~self.occupancy)
+            if not len(free):
+                raise PlanningError(f"no free cell at this clearance to leave ({from_xy[0]:.2f}, {from_xy[1]:.2f}) m")
             start = tuple(free[np.argmin(np.sum((free - np.asarray(start)) ** 2, axis=1))])
         result = self._search.plan(start, goal)
         if not result.found:

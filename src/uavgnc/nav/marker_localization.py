@@ -12,6 +12,14 @@ PSD ``W`` so that ``Q = W Δt``. Measurements:
   markers and make the χ² gate reject them.) Pads on obstacle tops (Figs. 4.25/4.29) are simply map
   positions at the box-top height (``marker_positions_on_boxes``).
 
+Beyond Assumption 1 (``estimate_yaw``): the VO's heading drifts too (σ ≈ 3.3° after 600 s, Fig. 4.7), and a
+heading error ``ψ_MO`` turns every metre flown between pads into ``ψ_MO`` metres of cross-track error that the
+random walk of ``b`` only catches at the next marker. With ``estimate_yaw`` the state is ``(b, ψ_MO)`` with
+``R_MO = R_z(ψ_MO)``, a random walk of PSD ``drift_psd_yaw``, and eq. 4.14 becomes ``y_c = R_CB R_OB^T
+(R_MOᵀ (t_MT − b) − p_OB) + t_CB`` (an EKF: ``H_b = −R_CB R_OB^T R_MOᵀ``, ``H_ψ = R_CB R_OB^T (dR_MOᵀ/dψ)
+(t_MT − b)``); markers seen from different places make ``ψ_MO`` observable. Positions in ``odom`` are meant
+with respect to the odom origin, so ``p_MB = R_MO p_OB + b``.
+
 Both are gated with the χ² test of eq. 4.25 at ``gate_probability`` (0.95 in the thesis) and rejected
 readings are counted. The weakness of §4.3.7 — after a long run of rejected altimeter readings ``P_zz`` has
 grown so much that the reading over an unmapped obstacle passes the gate and the estimated height jumps — is
@@ -40,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from uavgnc.core.detections import MarkerDetection
 from uavgnc.core.messages import Odometry, Range, TransformStamped
 from uavgnc.core.params import check_positive, unit
-from uavgnc.core.rotations import quat_to_rotmat
+from uavgnc.core.rotations import quat_to_rotmat, rot_z
 from uavgnc.core.transforms import Transform
 from uavgnc.nav.gating import GateResult, all_finite, gated_update
 
@@ -82,13 +90,17 @@ class MarkerLocalizerParams:
     altimeter_sigma_m: float = unit("m", 0.03, "1σ of the laser altimeter, R_l = σ² (eq. 4.15)")
     gate_probability: float = unit("", 0.95, "χ² quantile of the NEES gate (eq. 4.25)")
     altimeter_gate_sigma_max_m: float = unit("m", 0.2, "σ_z bound in the altimeter gate (§4.3.7 fix); inf = thesis")
+    estimate_yaw: bool = unit("", False, "estimate the heading drift ψ_MO too (beyond Assumption 1)")
+    drift_psd_yaw: float = unit("rad²/s", 1e-5, "random-walk PSD of ψ_MO (Fig. 4.7: ~5e-6 for the ZED)")
+    initial_yaw_sigma_rad: float = unit("rad", math.radians(1.0), "1σ of the initial ψ_MO (known take-off yaw)")
     marker_reacquire_s: float = unit("s", 1.0, "markers rejected this long, none accepted: widen P; inf = off")
     marker_reacquire_count: int = unit("", 10, "… and at least this many rejected")
 
     def __post_init__(self) -> None:
         check_positive("MarkerLocalizerParams", drift_psd_xy=self.drift_psd_xy, drift_psd_z=self.drift_psd_z,
                        initial_sigma_m=self.initial_sigma_m, marker_sigma_m=self.marker_sigma_m,
-                       altimeter_sigma_m=self.altimeter_sigma_m)
+                       altimeter_sigma_m=self.altimeter_sigma_m, drift_psd_yaw=self.drift_psd_yaw,
+                       initial_yaw_sigma_rad=self.initial_yaw_sigma_rad)
         if not 0.0 < self.gate_probability < 1.0:
             raise ValueError(f"MarkerLocalizerParams.gate_probability must be in (0, 1), got {self.gate_probability}")
         if not (self.marker_reacquire_s > 0.0 and self.marker_reacquire_count >= 1):
@@ -126,12 +138,14 @@ class MarkerLocalizer:
         self.marker_map = {int(k): np.asarray(v, dtype=float).reshape(3) for k, v in marker_map.items()}
         self._T_CB = {name: T.inverse() for name, T in cameras.items()}
         self.obstacles: tuple[Box, ...] = tuple(tuple(float(v) for v in b) for b in obstacles)  # type: ignore[misc]
-        self.x = np.asarray(initial_bias, dtype=float).reshape(3).copy()
-        self.P = np.eye(3) * params.initial_sigma_m**2
+        b0 = np.asarray(initial_bias, dtype=float).reshape(3)
+        n = 4 if params.estimate_yaw else 3
+        self.x = np.concatenate([b0, [0.0]])[:n]  # (b_MO, ψ_MO): ψ_MO starts at 0 (Assumption 1)
+        self.P = np.diag([params.initial_sigma_m**2] * 3 + [params.initial_yaw_sigma_rad**2])[:n, :n]
         self.t_us = t_us
         self.altimeter_mount_m = np.asarray(altimeter_mount_m, dtype=float).reshape(3)
         self.counts = LocalizerCounts()
-        self._W = np.diag([params.drift_psd_xy, params.drift_psd_xy, params.drift_psd_z])
+        self._W = np.diag([params.drift_psd_xy, params.drift_psd_xy, params.drift_psd_z, params.drift_psd_yaw])[:n, :n]
         self._rejected_since: tuple[int, int] | None = None  # (first t_us, count) of the current marker rejections
 
     # --- prediction ---------------------------------------------------------------------------------------
@@ -170,13 +184,18 @@ class MarkerLocalizer:
             return self._invalid(f"time stamp {det.t_us} us before the filter time {self.t_us} us")
         T_CB = self._T_CB[det.frame_id]
         A = quat_to_rotmat(T_CB.rotation) @ quat_to_rotmat(odom.orientation).T  # R_CB R_OB^T
-        t_MT = self.marker_map[det.marker_id]
-        y_hat = A @ (t_MT - self.x - np.asarray(odom.position)) + T_CB.translation
+        d = self.marker_map[det.marker_id] - self.x[:3]  # t_MT − b
+        R_MO = rot_z(self.yaw_rad)
+        y_hat = A @ (R_MO.T @ d - np.asarray(odom.position)) + T_CB.translation
+        H = np.zeros((3, len(self.x)))
+        H[:, :3] = -A @ R_MO.T
+        if self.params.estimate_yaw:  # d(R_z(ψ)^T)/dψ = R_z(ψ)^T [e_z]×^T
+            H[:, 3] = A @ (R_MO.T @ np.array([d[1], -d[0], 0.0]))
         R = det.pose.covariance[:3, :3]
         if not all_finite(R) or np.any(np.linalg.eigvalsh(0.5 * (R + R.T)) <= 0.0):
             R = np.eye(3) * self.params.marker_sigma_m**2
         R = 0.5 * (R + R.T) + np.eye(3) * self.params.marker_sigma_floor_m**2
-        self.x, self.P, res = gated_update(self.x, self.P, np.asarray(det.pose.position) - y_hat, -A, R,
+        self.x, self.P, res = gated_update(self.x, self.P, np.asarray(det.pose.position) - y_hat, H, R,
                                            self.params.gate_probability)
         if res.accepted:
             self.counts.marker_accepted += 1
@@ -193,15 +212,15 @@ class MarkerLocalizer:
         n += 1
         p = self.params
         if n >= p.marker_reacquire_count and (t_us - first) * 1e-6 >= p.marker_reacquire_s:
-            self.P = self.P + np.eye(3) * p.initial_sigma_m**2
+            self.P[:3, :3] += np.eye(3) * p.initial_sigma_m**2
             self.counts.marker_reacquired += 1
             self._rejected_since = None
         else:
             self._rejected_since = (first, n)
 
     def expected_ground(self, odom: Odometry) -> float:
-        """Obstacle-top (or floor) height under the estimated map position ``b + p_OB``."""
-        p = self.x + np.asarray(odom.position)
+        """Obstacle-top (or floor) height under the estimated map position ``R_MO p_OB + b``."""
+        p = self.map_position(odom)
         return ground_height(self.obstacles, float(p[0]), float(p[1]))
 
     def update_range(self, rng: Range, odom: Odometry) -> GateResult:
@@ -219,7 +238,8 @@ class MarkerLocalizer:
             return self._invalid(f"tilt {math.degrees(math.acos(max(-1.0, cos_tilt))):.0f} deg too large")
         y = r * cos_tilt + self.expected_ground(odom) - float(R_OB[2] @ self.altimeter_mount_m)  # body height
         innovation = np.array([y - (self.x[2] + float(odom.position[2]))])
-        H = np.array([[0.0, 0.0, 1.0]])
+        H = np.zeros((1, len(self.x)))
+        H[0, 2] = 1.0
         R = np.array([[self.params.altimeter_sigma_m**2]])
         s_max = self.params.altimeter_gate_sigma_max_m
         gate_P = None
@@ -237,13 +257,26 @@ class MarkerLocalizer:
     @property
     def bias(self) -> Array:
         """``b_MO = t_MO`` [m]."""
-        return self.x.copy()
+        return self.x[:3].copy()
+
+    @property
+    def yaw_rad(self) -> float:
+        """``ψ_MO`` [rad] (0 without ``estimate_yaw``: Assumption 1)."""
+        return float(self.x[3]) if len(self.x) > 3 else 0.0
+
+    @property
+    def bias_covariance(self) -> Array:
+        """3 × 3 covariance of ``b_MO`` [m²]."""
+        return self.P[:3, :3].copy()
 
     def map_position(self, odom: Odometry) -> Array:
-        """``p_MB = b_MO + p_OB`` [m] (Assumption 1)."""
-        return self.x + np.asarray(odom.position)
+        """``p_MB = R_MO p_OB + b_MO`` [m] (``R_MO = I`` by Assumption 1 without ``estimate_yaw``)."""
+        p = np.asarray(odom.position, dtype=float)
+        return self.x[:3] + (rot_z(self.yaw_rad) @ p if len(self.x) > 3 else p)
 
     def transform(self, t_us: int | None = None) -> TransformStamped:
-        """The map → odom TF edge (``R_MO = I`` by Assumption 1) that this filter publishes (§4.3.2)."""
+        """The map → odom TF edge that this filter publishes (§4.3.2; ``R_MO = R_z(ψ_MO)``)."""
+        half = 0.5 * self.yaw_rad
         return TransformStamped(t_us=int(self.t_us or 0) if t_us is None else int(t_us), frame_id="map",
-                                child_frame_id="odom", translation=self.x.copy())
+                                child_frame_id="odom", translation=self.x[:3].copy(),
+                                rotation=np.array([math.cos(half), 0.0, 0.0, math.sin(half)]))
