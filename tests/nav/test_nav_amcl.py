@@ -21,8 +21,9 @@ from uavgnc.core.messages import Odometry, PointCloud
 from uavgnc.core.rotations import euler_to_quat, quat_mul, quat_to_rotmat, rotmat_to_quat, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.io.arena_yaml import load_arena
-from uavgnc.nav.amcl import Amcl, AmclParams, kld_sample_size, systematic_resample, wrap
+from uavgnc.nav.amcl import Amcl, AmclParams
 from uavgnc.nav.likelihood_field import LikelihoodField, LikelihoodFieldParams, OccupancyMap2D
+from uavgnc.nav.particle_set import kld_sample_size, systematic_resample, wrap
 from uavgnc.nav.scan import ScanParams, make_scan
 from uavgnc.sim.arena import BoxObstacle
 from uavgnc.sim.sensors.noise import VoErrorParams

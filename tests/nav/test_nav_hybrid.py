@@ -23,9 +23,10 @@ from uavgnc.core.messages import Odometry, PointCloud
 from uavgnc.core.rotations import quat_to_rotmat, rotmat_to_quat, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.io.arena_yaml import load_arena
-from uavgnc.nav.amcl import AmclParams, PoseEstimate2D, ScanMoments
+from uavgnc.nav.amcl import AmclParams
 from uavgnc.nav.hybrid_localization import HybridLocalizer, HybridLocalizerParams
 from uavgnc.nav.likelihood_field import LikelihoodField, OccupancyMap2D
+from uavgnc.nav.particle_set import PoseEstimate2D, ScanMoments
 from uavgnc.nav.scan import ScanParams
 
 # Downward OpenMV: optical z along body −z, x along body −y.

@@ -194,7 +194,10 @@ def test_markers_rejected_after_a_vo_jump_are_reacquired():
     assert kf.counts.marker_rejected < 25
 
 
-def rotated_vo_flight(params, yaw_rate_rad_s=math.radians(3.0) / 120.0, duration_s=240.0):
+YAW_DRIFT_RAD_S = math.radians(3.0) / 120.0
+
+
+def rotated_vo_flight(params, yaw_rate_rad_s=YAW_DRIFT_RAD_S, duration_s=240.0):
     """Pad-to-pad legs (pads 6 m apart, hovers over them) on a VO whose frame turns at ``yaw_rate_rad_s`` (the
     ZED's heading drift, Fig. 4.7, here 3° in 120 s) and whose origin drifts slowly; returns the filter, the
     horizontal map-position errors and the true heading drift."""

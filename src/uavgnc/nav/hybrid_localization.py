@@ -64,10 +64,11 @@ from uavgnc.core.messages import Odometry, PointCloud, TransformStamped
 from uavgnc.core.params import check_positive, unit
 from uavgnc.core.rotations import quat_to_rotmat, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
-from uavgnc.nav.amcl import Amcl, AmclParams, PoseEstimate2D, ScanMoments
+from uavgnc.nav.amcl import Amcl, AmclParams
 from uavgnc.nav.gating import GateResult, all_finite, gated_update
 from uavgnc.nav.likelihood_field import LikelihoodField, LikelihoodFieldParams, OccupancyMap2D
 from uavgnc.nav.marker_localization import Box
+from uavgnc.nav.particle_set import PoseEstimate2D, ScanMoments
 from uavgnc.nav.scan import Scan2D, ScanParams, make_scan
 
 log = logging.getLogger(__name__)
