@@ -119,12 +119,15 @@ def test_ldc2020_ekf_slam_maps_the_qr_pads_within_ten_centimetres():
 
 def test_ldc2022_hybrid_localization_with_one_pad_and_amcl_beats_the_thesis():
     """Algorithm 4 in the loop (ROG-3, altimeter-compensated VO into EKF2, one ArUco pad, AMCL on the ZED2i
-    cloud): thesis Table 4.4 gives AMCL 1.03 m and EKF2 alone 3.90 m east-north RMSE; the issue asks ≤ 0.30 m."""
+    cloud): thesis Table 4.4 gives AMCL 1.03 m and EKF2 alone 3.90 m east-north RMSE; the issue asks ≤ 0.30 m.
+
+    Measured (240 s, the mapping views at 1.5 m and the pad): 6.0 cm RMSE for seed 0, 6.3 cm for seed 1 (a
+    serpentine survey of the field: 8.5 and 14.8 cm)."""
     run = build_hybrid_run(load_arena("ldc2022"), LocalizationRunParams(vehicle="rog3", duration_s=240.0))
     result = run.run()
     m = hybrid_metrics(run, result)
     assert not result.crashed
-    assert m["loc_rmse_horizontal_m"] <= 0.15 and m["loc_rmse_vertical_m"] <= 0.05
+    assert m["loc_rmse_horizontal_m"] <= 0.10 and m["loc_rmse_vertical_m"] <= 0.05
     assert m["vo_rmse_horizontal_m"] > 2 * m["loc_rmse_horizontal_m"]
     assert m["hybrid_amcl_accepted"] >= 50 and m["hybrid_marker_accepted"] > 0
     assert m["range_rejected"] > 0  # the altimeter over the 1.0 and 1.5 m boxes, rejected by the bias KF

@@ -9,7 +9,7 @@ from uavgnc.core.known_map import KnownMap, MapBox
 from uavgnc.guidance.search import PlanningError
 from uavgnc.harness.world_knowledge import known_map
 from uavgnc.io.arena_yaml import load_arena
-from uavgnc.mission.tour import TourParams, WaypointTour, nearest_neighbour_order, survey_goals, tour_goals
+from uavgnc.mission.tour import TourParams, WaypointTour, nearest_neighbour_order, tour_goals
 
 WALL = MapBox((0.0, 0.0), (0.4, 8.0), 3.0)  # a tall wall x ∈ [−0.2, 0.2], y ∈ [−4, 4]
 LOW = MapBox((0.0, 0.0), (0.4, 8.0), 0.7)
@@ -52,19 +52,6 @@ def test_tour_goals_of_ldc2021_visit_the_reachable_pads_and_return():
 
 def test_nearest_neighbour_order():
     assert nearest_neighbour_order((0, 0), [(5, 0), (1, 0), (2, 1)]) == [1, 2, 0]
-
-
-def test_survey_goals_cover_the_field_inside_the_margin_and_skip_obstacles():
-    km = known_map(load_arena("ldc2022"))
-    tour = WaypointTour(km, [km.start_m[:2]], TourParams(net_clearance_m=1.0))
-    goals = survey_goals(tour, spacing_m=3.0, margin_m=1.2)
-    xy = np.array(goals[:-1])
-    assert goals[0] == goals[-1] and len(xy) >= 20
-    assert xy[:, 0].min() == pytest.approx(-8.8) and xy[:, 0].max() == pytest.approx(8.8)
-    assert xy[:, 1].min() == pytest.approx(-3.8) and xy[:, 1].max() == pytest.approx(3.8)
-    assert not any(tour.occupancy[tour.grid.cell_of(g)] for g in goals)
-    rows = np.unique(xy[:, 1])
-    assert len(rows) == 4 and np.all(np.diff(rows) <= 3.0)
 
 
 def test_lap_altitudes_change_the_planning_grid():

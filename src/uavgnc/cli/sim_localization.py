@@ -5,7 +5,7 @@ The edition's stack, on EKF2 + drifting VO with perception in its geometric fast
 * ``--arena ldc2021`` (or ``ldc``, the same layout without the black wall, or any arena with known ArUco pads):
   the §4.3.2 marker-map KF, ROG-2, the mapping views of the known faces and the pads;
 * ``--arena ldc2022``: the §4.4.2 hybrid localization (one ArUco pad + AMCL on the ZED2i point cloud) with the
-  altimeter-compensated VO fed to EKF2, ROG-3, a survey of the field;
+  altimeter-compensated VO fed to EKF2, ROG-3, the mapping views at the flight altitude and the pad;
 * ``--arena ldc2020``: the §4.2.2 EKF-SLAM on the known poles and the QR pads it meets, ROG-1.
 
 Every run builds the OctoMap from the ZED point clouds at the localized pose and scores it against the true

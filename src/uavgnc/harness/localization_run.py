@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uavgnc.core.known_map import KnownMap
 from uavgnc.core.messages import Odometry
 from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.core.transforms import Transform
@@ -38,8 +39,8 @@ from uavgnc.harness.sensing import SensingParams, SensorRig
 from uavgnc.harness.world_knowledge import known_map
 from uavgnc.mission.companion import Companion
 from uavgnc.mission.localization import CloudMapping, HybridSource, MapFrameFlight, MarkerMapSource, SlamSource
-from uavgnc.mission.tour import TourParams, WaypointTour, nearest_neighbour_order, survey_goals, tour_goals
-from uavgnc.mission.view_tour import mapping_goals, plan_tour_views
+from uavgnc.mission.tour import TourParams, WaypointTour, nearest_neighbour_order, tour_goals
+from uavgnc.mission.view_tour import ViewTourParams, mapping_goals, plan_tour_views
 from uavgnc.mission.vision_preprocessing import AltimeterCompensatedVision
 from uavgnc.nav.altimeter_bias import AltimeterBiasFilter, AltimeterBiasParams
 from uavgnc.nav.ekf_slam import EkfSlam, EkfSlamParams
@@ -164,6 +165,16 @@ def _mapping(p: LocalizationRunParams) -> CloudMapping | None:
         if p.mapping else None
 
 
+def _view_tour(kmap: KnownMap, p: LocalizationRunParams, tour_params: TourParams, view_params: ViewTourParams
+               ) -> tuple[WaypointTour, ViewPlan]:
+    """A tour of the views that let the ZED see the known faces (``mission.view_tour``) and of the pads."""
+    tour = WaypointTour(kmap, [kmap.start_m[:2]], tour_params)
+    views = plan_tour_views(tour, kmap, view_camera(p.vehicle), view_params)
+    pads = [g for g in tour_goals(kmap, p.tour)[:-1] if not tour.occupancy[tour.grid.cell_of(g)]]
+    tour.goals = mapping_goals(kmap.start_m[:2], views.views, pads, p.tour.altitude_m)
+    return tour, views
+
+
 def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParams | None = None,
                                   mission: Companion | None = None) -> LocalizationRun:
     """The LDC 2021 localization flight of ``arena`` (any arena with known ArUco pads): the pad tour, or
@@ -176,11 +187,9 @@ def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParam
     if mission is None and not p.mapping:
         tour = WaypointTour(kmap, tour_goals(kmap, p.tour), _tour_params(p, _black_wall(p, arena)))
     elif mission is None:  # the views that see every known face (guidance.view_planning), and the pads
-        tour = WaypointTour(kmap, [kmap.start_m[:2]], _tour_params(
-            p, _black_wall(p, arena), net_clearance_m=MAPPING_NET_CLEARANCE_M, dwell_s=MAPPING_DWELL_S))
-        views = plan_tour_views(tour, kmap, view_camera(p.vehicle))
-        pads = [g for g in tour_goals(kmap, p.tour)[:-1] if not tour.occupancy[tour.grid.cell_of(g)]]
-        tour.goals = mapping_goals(kmap.start_m[:2], views.views, pads, p.tour.altitude_m)
+        mapping = _tour_params(p, _black_wall(p, arena), net_clearance_m=MAPPING_NET_CLEARANCE_M,
+                               dwell_s=MAPPING_DWELL_S)
+        tour, views = _view_tour(kmap, p, mapping, ViewTourParams())
     localizer = MarkerLocalizer(p.localizer, kmap.marker_array(), camera_extrinsics(p.vehicle),
                                 kmap.corner_boxes(), initial_bias=resting_origin(arena, p.vehicle),
                                 altimeter_mount_m=altimeter_mount(p.vehicle))
@@ -253,20 +262,21 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
     """The LDC 2022 flight (§4.4.2, ROG-3): the companion compensates the VO height with the altimeter-bias KF
     and sends it to EKF2 (with IMU and optical flow); the hybrid localization (Algorithm 4: the one ArUco pad
     and AMCL on geometric ZED2i point clouds against the known 2-D map) estimates ``map → odom``; the mission
-    (default: a serpentine survey of the field at the tour altitude) flies in ``map``."""
+    (default: the mapping views at the tour altitude and the pad) flies in ``map``."""
     p = params or LocalizationRunParams(vehicle="rog3")
     kmap = known_map(arena)
     if not kmap.markers:
         raise ValueError(f"arena {arena.name!r} has no ArUco pad: the hybrid localization needs one")
-    tour = None
+    tour, views = None, None
     if mission is None:  # keep off the nets: the VO is lost within 1 m of the black wall (§4.3.7)
         # AMCL's error reaches 0.3-0.4 m where the ZED2i sees a single flat wall: the 0.45 m clearance of the
-        # tour left ~0.2 m past the propeller tips, and the survey touched box b5 after ~9 minutes; 0.65 m
-        # keeps about 4 sigma. One altitude and no look-around turns even when mapping: from the upper lap the
-        # box tops fall in the scan's height band, and both degraded AMCL here.
-        tour = WaypointTour(kmap, [kmap.start_m[:2]], dataclasses.replace(
-            p.tour, net_clearance_m=1.3, clearance_m=max(p.tour.clearance_m, 0.65)))
-        tour.goals = np.asarray(survey_goals(tour, margin_m=1.5), float)
+        # tour left ~0.2 m past the propeller tips, and a survey of the field touched box b5 after ~9 minutes;
+        # 0.65 m keeps about 4 sigma. The views at one altitude (the scan's height band is set for it): facing
+        # the box faces at 1-4 m also gives AMCL walls to see (240 s: 5.1 / 5.4 cm for seeds 0 / 1, against
+        # 8.5 / 14.8 cm on a serpentine survey; views at 1.0/1.5/2.4 m: 9.6 cm over 600 s).
+        tour, views = _view_tour(kmap, p, dataclasses.replace(
+            p.tour, net_clearance_m=1.3, clearance_m=max(p.tour.clearance_m, 0.65), dwell_s=MAPPING_DWELL_S),
+            ViewTourParams(altitudes_m=(p.tour.altitude_m,)))
     alt = p.tour.altitude_m
     hp = hybrid_params or HybridLocalizerParams(drift_psd_xy=2e-2 * p.vo_drift_scale**2,
                                                 scan=ScanParams(z_band_m=(alt - 0.3, alt + 0.3)))
@@ -283,7 +293,7 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
                             mapping=_mapping(p))
     companion = AltimeterCompensatedVision(flight, height, SensorTopics.VO, SensorTopics.ALTIMETER)
     loop = _ekf2_loop(arena, p, companion, ("markers",), clouds=True, vo_via_companion=True)
-    return HybridRun(loop, flight, tour, hybrid=hybrid, height_filter=height)
+    return HybridRun(loop, flight, tour, views=views, hybrid=hybrid, height_filter=height)
 
 
 def hybrid_metrics(run: HybridRun, result: RunResult) -> dict[str, float | int]:

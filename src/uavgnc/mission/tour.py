@@ -314,22 +314,6 @@ class WaypointTour:
         return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
 
 
-def survey_goals(tour: WaypointTour, spacing_m: float = 3.0, margin_m: float = 1.5) -> list[tuple[float, float]]:
-    """A serpentine over the field: rows from ``margin_m`` [m] inside the south net to as far inside the north
-    one, at most ``spacing_m`` [m] apart (columns likewise), each row alternating direction; points inside
-    ``tour``'s inflated obstacles are left out; back to the first point at the end."""
-    lo = np.asarray(tour.grid.origin_m, float) + margin_m
-    hi = np.asarray(tour.grid.origin_m, float) + np.asarray(tour.grid.shape) * tour.grid.resolution_m - margin_m
-    xs, ys = (np.linspace(a, b, max(2, math.ceil((b - a) / spacing_m) + 1)) for a, b in zip(lo, hi, strict=True))
-    goals = []
-    for j, y in enumerate(ys):
-        for x in (xs if j % 2 == 0 else xs[::-1]):
-            cell = tour.grid.cell_of((x, y))
-            if tour.grid.contains(cell) and not tour.occupancy[cell]:
-                goals.append((float(x), float(y)))
-    return [*goals, goals[0]] if goals else goals
-
-
 def tour_goals(known_map: KnownMap, params: TourParams | None = None) -> list[tuple[float, float]]:
     """The known markers' ``(x, y)`` in nearest-neighbour order from the take-off point, ending back there;
     markers on boxes too tall to fly over at ``params.altitude_m`` are left out."""
