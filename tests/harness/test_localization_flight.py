@@ -77,8 +77,8 @@ def test_ten_minute_ldc2021_flight_with_the_black_wall_keeps_the_localization_an
 def test_a_vo_drifting_three_times_faster_is_corrected_with_the_heading_drift_in_the_filter():
     """Stress: the ZED's drift ×3 (random walk and heading, seed 1) on the pad tour, the filter's PSDs ×9. With
     the thesis' translation-only state (Assumption 1) the heading error turned the legs between pads into
-    0.7 m of cross-track error and ROG-2 hit box b3 at 149 s; with ψ_MO estimated the 10-minute flight ends
-    without contact, 10.9 cm RMSE while the VO is 3.7 m off (4 minutes here)."""
+    0.7 m of cross-track error and ROG-2 hit box b3 at 149 s. With ψ_MO estimated, these 240 s end without
+    contact at 11.3 cm RMSE while the VO is 2.9 m off (a 10-minute flight: 10.9 cm against 3.7 m, no contact)."""
     scale = 3.0
     lp = MarkerLocalizerParams(drift_psd_xy=1e-3 * scale**2, drift_psd_z=1e-3 * scale**2, estimate_yaw=True,
                                drift_psd_yaw=1e-5 * scale**2)

@@ -7,7 +7,7 @@ import pytest
 
 from uavgnc.core.detections import MarkerDetection, PoseWithCovariance
 from uavgnc.core.known_map import KnownMap, MapBox
-from uavgnc.core.messages import Odometry, Range, TrajectorySetpoint
+from uavgnc.core.messages import Odometry, Range, TrajectorySetpoint, TransformStamped
 from uavgnc.core.rotations import quat_angle_between, quat_exp
 from uavgnc.core.transforms import Transform
 from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
@@ -124,3 +124,65 @@ def test_altimeter_mount_offset_is_part_of_the_height_model(mount_z):
         reading = Range(k * 10_000, 1.5 + mount_z, 0.05, 40.0, 0.05, "lidar_down")
         loc.update_range(reading, _odom(k * 10_000, [0, 0, 1.5]))
     assert abs(loc.bias[2]) < 0.005
+
+
+class _TurnedSource:
+    """A drift source with a fixed map → odom edge: ψ_MO = 30°, b_MO = (1, 2, 0.5)."""
+
+    topics = ()
+    psi = math.radians(30.0)
+    bias = np.array([1.0, 2.0, 0.5])
+    yaw_variance = 1e-4
+
+    def accepts(self, message):
+        return True
+
+    def fuse(self, topic, message, odom):
+        raise AssertionError("no readings here")
+
+    def position_covariance(self, odom):
+        return np.eye(3) * 1e-4
+
+    def transform(self, t_us):
+        return TransformStamped(t_us, "map", "odom", self.bias,
+                                np.array([math.cos(self.psi / 2), 0.0, 0.0, math.sin(self.psi / 2)]))
+
+
+class _Asks:
+    """A map-frame program asking for one given set-point."""
+
+    finished = False
+
+    def __init__(self, sp):
+        self.sp, self.seen = sp, []
+
+    def step(self, inputs):
+        self.seen.append(inputs.odometry)
+        return CompanionOutputs(setpoint=self.sp)
+
+
+def test_a_turned_map_to_odom_edge_rotates_odometry_and_set_points_and_keeps_free_axes_free():
+    src = _TurnedSource()
+    c, s = math.cos(src.psi), math.sin(src.psi)
+    R_MO = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    sp = TrajectorySetpoint(0, np.array([4.0, -1.0, 1.5]), np.array([0.3, 0.1, 0.0]), np.array([0.0, 0.2, 0.0]),
+                            3.0, 0.1)
+    inner = _Asks(sp)
+    out = MapFrameFlight(inner, src).step(CompanionInputs(0, _odom(0, [2.0, 1.0, 1.0]), None))
+    seen = inner.seen[0]
+    np.testing.assert_allclose(seen.position, R_MO @ [2.0, 1.0, 1.0] + src.bias)  # p_MB = R_MO p_OB + b_MO
+    assert math.degrees(quat_angle_between(seen.orientation, src.transform(0).rotation)) < 1e-9
+    assert seen.pose_covariance[5, 5] == pytest.approx(1e-4)
+    o = out.setpoint
+    np.testing.assert_allclose(o.position, R_MO.T @ (sp.position - src.bias))  # p_O = R_MOᵀ (p_M − b_MO)
+    np.testing.assert_allclose(o.velocity, R_MO.T @ sp.velocity)
+    np.testing.assert_allclose(o.acceleration, R_MO.T @ sp.acceleration)
+    assert o.yaw == pytest.approx(3.0 - src.psi) and o.yaw_rate == 0.1
+    # a reactive-style set-point: altitude held, horizontal velocity commanded (NaN = not controlled)
+    free = TrajectorySetpoint(0, np.array([math.nan, math.nan, 1.5]), np.array([0.4, 0.0, math.nan]),
+                              np.full(3, math.nan), math.nan, math.nan)
+    out = MapFrameFlight(_Asks(free), src).step(CompanionInputs(0, _odom(0, [0.0, 0.0, 1.0]), None))
+    o = out.setpoint
+    assert np.all(np.isnan(o.position[:2])) and o.position[2] == pytest.approx(1.0)
+    np.testing.assert_allclose(o.velocity[:2], R_MO[:2, :2].T @ [0.4, 0.0])
+    assert math.isnan(o.velocity[2]) and math.isnan(o.yaw) and np.all(np.isnan(o.acceleration))

@@ -113,3 +113,16 @@ def test_view_goals_inside_an_obstacle_at_their_altitude_are_refused():
     WaypointTour(KnownMap(*FIELD, (low_box,)), [(0.0, 0.0, 1.8, 0.0)])  # over the box: fine
     with pytest.raises(ValueError, match=r"\(n, 2\) or \(n, 4\)"):
         WaypointTour(KnownMap(*FIELD, (low_box,)), [(0.0, 0.0, 1.8)])
+
+
+def test_the_dwell_waits_for_the_turn_and_a_skipped_view_keeps_the_heading():
+    params = TourParams(altitude_m=1.5, yaw_rate_rad_s=0.5, dwell_s=1.0)
+    tour = WaypointTour(KnownMap(*FIELD), [(0.5, 0.0, 1.5, np.pi / 2)], params)
+    tour._start_leg(0, np.array([0.0, 0.0, 1.5]))
+    assert tour._leg.duration < 3.0  # a 0.5 m leg ...
+    assert tour._turn_end_us() == round(np.pi / 2 / 0.5 * 1e6)  # ... and a π/2 turn of 3.14 s: the dwell waits
+    walled = KnownMap(*FIELD, (MapBox((3.0, 0.0), (0.4, 10.0), 3.0),))  # a wall across the field
+    tour = WaypointTour(walled, [(4.0, 0.0, 1.5, np.pi / 2)], params)
+    tour._start_leg(0, np.array([-4.0, 0.0, 1.5]))
+    assert tour.planning_failures == 1 and tour.stage == "dwelling"
+    assert tour._turn_yaw(2_000_000) == (0.0, 0.0)  # no turn toward the view it will not fly

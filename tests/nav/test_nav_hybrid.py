@@ -206,7 +206,7 @@ def test_p_grows_along_a_corridor_the_scans_cannot_see():
     n = np.concatenate(nees)
     print(f"corridor NEES mean {n.mean():.2f} (per seed {[round(float(v.mean()), 2) for v in nees]}), end σ_x "
           f"{np.round(sx_end, 3)}, cross-track RMSE {math.sqrt(np.mean(np.concatenate(ey)**2)):.3f} m")
-    assert n.mean() <= 4.0  # 2 × dof
+    assert 1.0 <= n.mean() <= 4.0  # 2 × dof above, half of it below: neither over- nor very under-confident
     assert min(sx_end) >= 0.18
     assert math.sqrt(np.mean(np.concatenate(ey) ** 2)) <= 0.08
 

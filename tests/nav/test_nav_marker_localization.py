@@ -275,3 +275,45 @@ def test_params_validation_names_field():
         MarkerLocalizerParams(altimeter_sigma_m=0.0)
     with pytest.raises(ValueError, match="gate_probability"):
         MarkerLocalizerParams(gate_probability=1.5)
+
+
+def test_the_heading_model_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(21)
+    front = Transform(np.array([0.1, 0.0, 0.05]), rotmat_to_quat(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0],
+                                                                         [0.0, -1.0, 0.0]])))
+    kf = MarkerLocalizer(MarkerLocalizerParams(estimate_yaw=True), {3: (2.0, -1.0, 0.0)},
+                         {"down_optical": T_BC, "front_optical": front}, ())
+    for _ in range(50):
+        x = np.concatenate([rng.normal(0.0, 1.0, 3), [rng.uniform(-math.pi, math.pi)]])
+        o = odom(0, rng.normal(0.0, 3.0, 3), euler_to_quat(*rng.normal(0.0, 0.2, 2), rng.uniform(-3, 3)))
+        for frame in ("down_optical", "front_optical"):
+            _, H = kf.marker_model(x, frame, 3, o)
+            fd = np.column_stack([(kf.marker_model(x + e, frame, 3, o)[0] - kf.marker_model(x - e, frame, 3, o)[0])
+                                  / 2e-6 for e in np.eye(4) * 1e-6])
+            np.testing.assert_allclose(H, fd, atol=1e-6)
+
+
+def test_map_position_covariance_grows_with_the_distance_from_the_odom_origin_under_heading_uncertainty():
+    kf = MarkerLocalizer(MarkerLocalizerParams(estimate_yaw=True, initial_yaw_sigma_rad=math.radians(2.0),
+                                               initial_sigma_m=0.01), {}, CAMS, ())
+    near = kf.map_position_covariance(odom(0, (0.0, 0.0, 1.5)))
+    far = kf.map_position_covariance(odom(0, (10.0, 0.0, 1.5)))
+    np.testing.assert_allclose(near, np.eye(3) * 1e-4)
+    assert far[1, 1] == pytest.approx(1e-4 + (10.0 * math.radians(2.0)) ** 2)  # across the lever arm
+    assert far[0, 0] == pytest.approx(1e-4)
+    assert kf.yaw_variance == pytest.approx(math.radians(2.0) ** 2)
+
+
+def test_a_short_burst_of_rejections_after_a_quiet_spell_does_not_reacquire():
+    """The re-acquisition needs a run of rejections lasting ``marker_reacquire_s`` without a pause as long."""
+    rng = np.random.default_rng(2)
+    t_MT = np.array([0.5, 0.5, 0.0])
+    kf = MarkerLocalizer(MarkerLocalizerParams(initial_sigma_m=0.02), {1: t_MT}, CAMS, (), t_us=0)
+    p_MB, q = np.array([0.5, 0.5, 1.5]), np.array([1.0, 0, 0, 0])
+    wrong = p_MB + np.array([0.6, 0.0, 0.0])  # readings as if the drone were 0.6 m off
+    o = odom(10_000_000, p_MB)
+    assert not kf.update_marker(marker_det(10_000_000, 1, t_MT, wrong, q, rng, 0.01), o).accepted
+    for k in range(9):  # 5 s later, 9 outliers within 0.2 s
+        t_us = 15_000_000 + k * 25_000
+        kf.update_marker(marker_det(t_us, 1, t_MT, wrong, q, rng, 0.01), odom(t_us, p_MB))
+    assert kf.counts.marker_reacquired == 0 and kf.counts.marker_rejected == 10

@@ -1,7 +1,7 @@
 """View planning on a known map: where a depth camera must look from so that every obstacle face is mapped.
 
 The thesis builds its OctoMap from the stereo camera along the mission (§4.3) and names the Receding Horizon
-Next-Best-View planner (Bircher et al. 2016, [105]) for exploration (§1.3.3): pick the view that sees the most
+Next-Best-View planner (Bircher et al. 2016, [105]) for exploration (§1.3.5): pick the view that sees the most
 of what is not yet known. With the obstacles known beforehand (the LDC 2021/2022 map, ARENAS.md) the gain of
 every view can be computed before the flight, so the views are chosen once, as a *set cover*:
 

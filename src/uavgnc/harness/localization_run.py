@@ -14,8 +14,8 @@ geometric fast mode (``sim.virtual_detectors``, ``sim.ray_depth``). With ``mappi
 OctoMap from the ZED clouds at the localized pose, scored by ``harness.map_scoring``.
 
 The referee's figures (``localization_metrics``) compare, at the truth rate, the stack's map-frame estimate
-``b_MO + p_OB`` with the ground truth, and the raw VO (anchored at the take-off pose, Assumption 1) with it too:
-the drift that the localization removes.
+``R_MO p_OB + b_MO`` (its published ``map → odom`` applied to EKF2's estimate) with the ground truth, and the
+raw VO (anchored at the take-off pose, Assumption 1) with it too: the drift that the localization removes.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class LocalizationRunParams:
     localizer: MarkerLocalizerParams = field(default_factory=lambda: MarkerLocalizerParams(estimate_yaw=True))
     black_wall: bool | None = None  # the VO zone of the south-net black wall; None: the arena's (ldc2021 has it)
     vo_drift_scale: float = 1.0  # ×K and × yaw drift of the ZED model (Fig. 4.21: "deliberately high noise")
-    mapping: bool = False  # build the OctoMap from geometric ZED clouds at the localized pose (and look around)
+    mapping: bool = False  # build the OctoMap from geometric ZED clouds at the localized pose (and fly the views)
 
 
 @dataclass

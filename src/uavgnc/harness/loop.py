@@ -29,7 +29,7 @@ from uavgnc.core.messages import (
     VehicleStatus,
 )
 from uavgnc.core.params import check_positive, unit
-from uavgnc.core.rotations import IDENTITY_QUAT, yaw_of_quat
+from uavgnc.core.rotations import IDENTITY_QUAT, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.fcu.estimator.ground_truth import GroundTruthEstimator
 from uavgnc.fcu.estimator.interface import Estimator
@@ -297,7 +297,7 @@ class ClosedLoop:
         tr.orientation.append(np.array(truth.orientation))
         to_map = self._estimator_to_map(truth, sp)
         tr.reference.append(to_map.apply(sp.position) if sp is not None else np.full(3, np.nan))
-        tr.reference_yaw.append(sp.yaw if sp is not None else math.nan)
+        tr.reference_yaw.append(wrap_angle(sp.yaw + yaw_of_quat(to_map.rotation)) if sp is not None else math.nan)
         tr.mode.append(self.fcu.status.mode.value)
         estimate = self.fcu.estimate
         tr.estimate.append(to_map.apply(estimate.position) if estimate is not None else np.full(3, np.nan))

@@ -27,6 +27,7 @@ import bisect
 import dataclasses
 import heapq
 import itertools
+import math
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ from numpy.typing import NDArray
 
 from uavgnc.core.detections import MarkerDetection, PoleDetection, QrDetection
 from uavgnc.core.messages import Odometry, PointCloud, Range, TrajectorySetpoint, TransformStamped
-from uavgnc.core.rotations import quat_mul, quat_normalize, quat_to_rotmat, yaw_of_quat
+from uavgnc.core.rotations import quat_mul, quat_normalize, quat_to_rotmat, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.mission.companion import Companion, CompanionInputs, CompanionOutputs
 from uavgnc.nav.ekf_slam import EkfSlam
@@ -100,7 +101,9 @@ class DriftSource(Protocol):
     ``topics``: the topics to subscribe to; ``accepts(message)``: False for readings that are expected but not
     for this filter (counted, never fused: e.g. a ground robot's marker); ``fuse(topic, message, odom)``: one
     correction with the estimate of the reading's capture time; ``bias``: ``b_MO`` [m]; ``transform(t_us)``:
-    the TF edge to publish; ``covariance``: 3 × 3 of ``b_MO`` [m²].
+    the TF edge to publish; ``position_covariance(odom)``: 3 × 3 [m²] that the filter adds to the map position
+    ``R_MO p_OB + b_MO`` of ``odom`` (with a heading state, ``J P Jᵀ``: it grows with the distance from the
+    odom origin); ``yaw_variance``: of ψ_MO [rad²] (0 without a heading state).
     """
 
     topics: tuple[str, ...]
@@ -112,8 +115,10 @@ class DriftSource(Protocol):
     @property
     def bias(self) -> NDArray[np.float64]: ...
 
+    def position_covariance(self, odom: Odometry) -> NDArray[np.float64]: ...
+
     @property
-    def covariance(self) -> NDArray[np.float64]: ...
+    def yaw_variance(self) -> float: ...
 
     def transform(self, t_us: int) -> TransformStamped: ...
 
@@ -140,9 +145,12 @@ class MarkerMapSource:
     def bias(self) -> NDArray[np.float64]:
         return self.localizer.bias
 
+    def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
+        return self.localizer.map_position_covariance(odom)
+
     @property
-    def covariance(self) -> NDArray[np.float64]:
-        return self.localizer.bias_covariance
+    def yaw_variance(self) -> float:
+        return self.localizer.yaw_variance
 
     def transform(self, t_us: int) -> TransformStamped:
         return self.localizer.transform(t_us)
@@ -179,9 +187,10 @@ class SlamSource:
     def bias(self) -> NDArray[np.float64]:
         return self.slam.bias
 
-    @property
-    def covariance(self) -> NDArray[np.float64]:
+    def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
         return self.slam.P[:3, :3].copy()
+
+    yaw_variance = 0.0  # R_MO = I (Assumption 1)
 
     def transform(self, t_us: int) -> TransformStamped:
         return self.slam.transform(t_us)
@@ -215,12 +224,13 @@ class HybridSource:
         x, y = self.hybrid.bias
         return np.array([x, y, self.hybrid.height_bias_m])
 
-    @property
-    def covariance(self) -> NDArray[np.float64]:
+    def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
         c = np.zeros((3, 3))
         c[:2, :2] = self.hybrid.P
         c[2, 2] = self.hybrid.params.height_sigma_m**2
         return c
+
+    yaw_variance = 0.0  # R_MO = I (Assumption 1)
 
     def transform(self, t_us: int) -> TransformStamped:
         return self.hybrid.transform(t_us)
@@ -244,6 +254,19 @@ class CloudMapping:
             self.skipped += 1
             return
         self.mapper.insert_point_cloud(cloud, T_MO @ Transform(np.asarray(odom.position), odom.orientation) @ T_BC)
+
+
+def _to_odom(v_M: NDArray[np.float64], R_MO: NDArray[np.float64], b_MO: NDArray[np.float64] | None = None
+             ) -> NDArray[np.float64]:
+    """A set-point vector from ``map`` to ``odom``: ``R_MOᵀ (v − b_MO)`` (``b_MO`` for positions only).
+
+    NaN means "not controlled" per axis (``TrajectorySetpoint``) and stays NaN: ``R_MO`` is a rotation about z,
+    so z is only shifted and the horizontal pair is rotated when both are given; a pair with one axis left
+    free is passed unrotated (exact for ψ_MO = 0, the only case the missions here produce)."""
+    v = np.asarray(v_M, dtype=float) - (0.0 if b_MO is None else np.asarray(b_MO, dtype=float))
+    if np.all(np.isfinite(v[:2])):
+        v = np.concatenate([R_MO[:2, :2].T @ v[:2], v[2:]])
+    return v
 
 
 def _transform(edge: TransformStamped) -> Transform:
@@ -294,16 +317,19 @@ class MapFrameFlight:
         map_odom = None
         if odom is not None:  # p_MB = R_MO p_OB + b_MO; its covariance adds the filter's to the estimator's
             cov = np.zeros((6, 6)) if odom.pose_covariance is None else np.array(odom.pose_covariance, float)
-            cov[:3, :3] = R_MO @ cov[:3, :3] @ R_MO.T + self.source.covariance
+            cov[:3, :3] = R_MO @ cov[:3, :3] @ R_MO.T + self.source.position_covariance(odom)
+            cov[5, 5] += self.source.yaw_variance  # rotation about z (ROS order x, y, z, roll, pitch, yaw)
             map_odom = dataclasses.replace(odom, position=T_MO.apply(odom.position),
                                            orientation=quat_mul(T_MO.rotation, odom.orientation), frame_id="map",
                                            pose_covariance=cov)
         out = self.inner.step(dataclasses.replace(inputs, odometry=map_odom, messages=inner_messages))
         sp = out.setpoint
         if sp is not None:
-            sp = TrajectorySetpoint(sp.t_us, T_MO.apply_inverse(sp.position), R_MO.T @ np.asarray(sp.velocity),
-                                    R_MO.T @ np.asarray(sp.acceleration),
-                                    sp.yaw - yaw_of_quat(T_MO.rotation), sp.yaw_rate)
+            psi = yaw_of_quat(T_MO.rotation)
+            sp = TrajectorySetpoint(sp.t_us, _to_odom(sp.position, R_MO, T_MO.translation), _to_odom(sp.velocity, R_MO),
+                                    _to_odom(sp.acceleration, R_MO),
+                                    sp.yaw if psi == 0.0 or not math.isfinite(sp.yaw) else wrap_angle(sp.yaw - psi),
+                                    sp.yaw_rate)
         return CompanionOutputs(out.commands, sp, (*out.transforms, edge), out.vision)
 
     def _fuse(self, now_us: int, messages: Sequence[tuple[str, object]]) -> None:

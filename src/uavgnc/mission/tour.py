@@ -10,10 +10,12 @@ flies it with ``guidance.trajectory.PathTrajectory`` (position, velocity and acc
 (the altimeter then reads the box top, §4.3.2).
 
 A goal is ``(x, y)`` — flown at the lap's altitude (``lap_altitudes_m`` cycled per pass over the list, default
-``altitude_m``) with the heading kept — or ``(x, y, z, yaw)``, a view of ``mission.view_tour`` (NaN z or yaw:
-as for ``(x, y)``). A leg between altitudes climbs in place first or descends over the goal last, and is planned
-at the higher of the two, so a descent never meets a box flown over. The yaw turns toward the goal's at
-``yaw_rate_rad_s`` from the leg's start; the dwell counts from when both position and yaw are reached.
+``altitude_m``) with the heading kept — or ``(x, y, z, yaw)``, a view of ``mission.view_tour`` (NaN z or yaw: as
+for ``(x, y)``). A leg between altitudes climbs in place first or descends over the goal last, and is planned at
+the higher of the two, so a descent never meets a box flown over (one trapezoid runs along the whole path, so
+the vehicle rounds those corners by its tracking lag, centimetres: within the overfly and box margins). The yaw
+turns toward the goal's at ``yaw_rate_rad_s`` from the leg's start; the dwell counts from when both position and
+yaw are reached.
 
 With ``clearance_sigmas`` > 0 each leg is planned with the clearance grown by that many σ of the horizontal
 position estimate (``Odometry.pose_covariance``, which ``mission.localization.MapFrameFlight`` fills with the
@@ -181,6 +183,8 @@ class WaypointTour:
 
     @goals.setter
     def goals(self, goals: Sequence[Sequence[float]] | np.ndarray) -> None:
+        """Replace the goals (rows as ``goal_rows`` makes them); unlike the constructor's, they are not checked
+        against the obstacles: a goal that turns out unreachable is skipped in flight."""
         self._goals = goal_rows(goals)
 
     @property
@@ -247,16 +251,19 @@ class WaypointTour:
         altitude = float(goal[2]) if math.isfinite(goal[2]) else lap_altitude
         cruise = max(float(here[2]), altitude)
         self._yaw = self._turn_yaw(t_us)[0]
-        self._turn = (wrap_angle(float(goal[3]) - self._yaw) if math.isfinite(goal[3]) else 0.0, t_us)
+        self._turn = (0.0, t_us)
         self.occupancy, self._graph, self._search = self._planner(cruise, self._extra_clearance(odom))
         try:
             xy = self.plan_leg(here[:2], goal[:2])
         except PlanningError:
             self.planning_failures += 1
-            self._goal_index += 1  # skip an unreachable goal this round
+            self._goal_index += 1  # skip an unreachable goal this round: hover where it is, heading kept
             self._hold = here
+            self._look_around = False
             self._stage, self._leg_start_us, self._arrived_us = _Stage.DWELLING, t_us, t_us
             return
+        if math.isfinite(goal[3]):
+            self._turn = (wrap_angle(float(goal[3]) - self._yaw), t_us)
         # climb in place, fly at the cruise altitude, descend over the goal (duplicates are dropped)
         path = np.vstack([here, [here[0], here[1], cruise], np.column_stack([xy, np.full(len(xy), cruise)]),
                           [goal[0], goal[1], altitude]])

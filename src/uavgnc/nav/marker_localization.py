@@ -12,9 +12,10 @@ PSD ``W`` so that ``Q = W Δt``. Measurements:
   markers and make the χ² gate reject them.) Pads on obstacle tops (Figs. 4.25/4.29) are simply map
   positions at the box-top height (``marker_positions_on_boxes``).
 
-Beyond Assumption 1 (``estimate_yaw``): the VO's heading drifts too (σ ≈ 3.3° after 600 s, Fig. 4.7), and a
-heading error ``ψ_MO`` turns every metre flown between pads into ``ψ_MO`` metres of cross-track error that the
-random walk of ``b`` only catches at the next marker. With ``estimate_yaw`` the state is ``(b, ψ_MO)`` with
+Beyond Assumption 1 (``estimate_yaw``): the VO's heading drifts too (Fig. 4.7: "a few degrees" over a
+10-minute flight; σ ≈ 3.3° after 600 s in the simulated ZED, ``sim.sensors.vo``), and a heading error
+``ψ_MO`` turns every metre flown between pads into ``ψ_MO`` metres of cross-track error that the random walk
+of ``b`` only catches at the next marker. With ``estimate_yaw`` the state is ``(b, ψ_MO)`` with
 ``R_MO = R_z(ψ_MO)``, a random walk of PSD ``drift_psd_yaw``, and eq. 4.14 becomes ``y_c = R_CB R_OB^T
 (R_MOᵀ (t_MT − b) − p_OB) + t_CB`` (an EKF: ``H_b = −R_CB R_OB^T R_MOᵀ``, ``H_ψ = R_CB R_OB^T (dR_MOᵀ/dψ)
 (t_MT − b)``); markers seen from different places make ``ψ_MO`` observable. Positions in ``odom`` are meant
@@ -30,9 +31,11 @@ markers, whose identity is unambiguous and whose gate uses the full ``P``.
 
 The opposite failure — the VO drifts faster than ``W`` says (near the black wall, §4.3.7), the filter is
 over-confident and the χ² gate then rejects the markers that would correct it, for tens of seconds — is cured
-by *re-acquisition*: when markers have been rejected for ``marker_reacquire_s`` with none accepted (at least
-``marker_reacquire_count`` of them), ``P`` is widened by ``initial_sigma_m``² on the diagonal (counted in
-``counts.marker_reacquired``) and the next marker is fused. A single wrong marker reading cannot trigger it.
+by *re-acquisition*: when markers have been rejected without a pause of ``marker_reacquire_s`` for at least
+that long, none accepted, at least ``marker_reacquire_count`` of them, the ``b`` block of ``P`` is widened by
+``initial_sigma_m``² on its diagonal (and ``P_ψψ`` by ``initial_yaw_sigma_rad``²; counted in
+``counts.marker_reacquired``), so that the next marker faces the gate with that uncertainty. A single wrong
+reading, or a short burst of them, cannot trigger it.
 """
 
 from __future__ import annotations
@@ -91,7 +94,7 @@ class MarkerLocalizerParams:
     gate_probability: float = unit("", 0.95, "χ² quantile of the NEES gate (eq. 4.25)")
     altimeter_gate_sigma_max_m: float = unit("m", 0.2, "σ_z bound in the altimeter gate (§4.3.7 fix); inf = thesis")
     estimate_yaw: bool = unit("", False, "estimate the heading drift ψ_MO too (beyond Assumption 1)")
-    drift_psd_yaw: float = unit("rad²/s", 1e-5, "random-walk PSD of ψ_MO (Fig. 4.7: ~5e-6 for the ZED)")
+    drift_psd_yaw: float = unit("rad²/s", 1e-5, "random-walk PSD of ψ_MO (the simulated ZED: ~5e-6)")
     initial_yaw_sigma_rad: float = unit("rad", math.radians(1.0), "1σ of the initial ψ_MO (known take-off yaw)")
     marker_reacquire_s: float = unit("s", 1.0, "markers rejected this long, none accepted: widen P; inf = off")
     marker_reacquire_count: int = unit("", 10, "… and at least this many rejected")
@@ -146,7 +149,7 @@ class MarkerLocalizer:
         self.altimeter_mount_m = np.asarray(altimeter_mount_m, dtype=float).reshape(3)
         self.counts = LocalizerCounts()
         self._W = np.diag([params.drift_psd_xy, params.drift_psd_xy, params.drift_psd_z, params.drift_psd_yaw])[:n, :n]
-        self._rejected_since: tuple[int, int] | None = None  # (first t_us, count) of the current marker rejections
+        self._rejected_since: tuple[int, int, int] | None = None  # (first, last t_us, count) of the rejections
 
     # --- prediction ---------------------------------------------------------------------------------------
     def predict(self, t_us: int) -> bool:
@@ -182,15 +185,7 @@ class MarkerLocalizer:
             return self._invalid(f"non-finite marker {det.marker_id} pose or odometry")
         if not self.predict(det.t_us):
             return self._invalid(f"time stamp {det.t_us} us before the filter time {self.t_us} us")
-        T_CB = self._T_CB[det.frame_id]
-        A = quat_to_rotmat(T_CB.rotation) @ quat_to_rotmat(odom.orientation).T  # R_CB R_OB^T
-        d = self.marker_map[det.marker_id] - self.x[:3]  # t_MT − b
-        R_MO = rot_z(self.yaw_rad)
-        y_hat = A @ (R_MO.T @ d - np.asarray(odom.position)) + T_CB.translation
-        H = np.zeros((3, len(self.x)))
-        H[:, :3] = -A @ R_MO.T
-        if self.params.estimate_yaw:  # d(R_z(ψ)^T)/dψ = R_z(ψ)^T [e_z]×^T
-            H[:, 3] = A @ (R_MO.T @ np.array([d[1], -d[0], 0.0]))
+        y_hat, H = self.marker_model(self.x, det.frame_id, det.marker_id, odom)
         R = det.pose.covariance[:3, :3]
         if not all_finite(R) or np.any(np.linalg.eigvalsh(0.5 * (R + R.T)) <= 0.0):
             R = np.eye(3) * self.params.marker_sigma_m**2
@@ -206,17 +201,38 @@ class MarkerLocalizer:
             self._reacquire_after_rejection(int(det.t_us))
         return res
 
+    def marker_model(self, x: ArrayLike, frame_id: str, marker_id: int, odom: Odometry) -> tuple[Array, Array]:
+        """Eq. 4.14 at the state ``x`` (``(b, ψ_MO)`` or ``b``): the predicted marker position in the camera
+        ``frame_id`` [m] and its Jacobian ``H`` (3 × len(x))."""
+        x = np.asarray(x, dtype=float)
+        T_CB = self._T_CB[frame_id]
+        A = quat_to_rotmat(T_CB.rotation) @ quat_to_rotmat(odom.orientation).T  # R_CB R_OB^T
+        d = self.marker_map[int(marker_id)] - x[:3]  # t_MT − b
+        R_MO = rot_z(float(x[3]) if len(x) > 3 else 0.0)
+        y_hat = A @ (R_MO.T @ d - np.asarray(odom.position)) + T_CB.translation
+        H = np.zeros((3, len(x)))
+        H[:, :3] = -A @ R_MO.T
+        if len(x) > 3:  # d(R_z(ψ)^T)/dψ = R_z(ψ)^T [e_z]×^T
+            H[:, 3] = A @ (R_MO.T @ np.array([d[1], -d[0], 0.0]))
+        return y_hat, H
+
     def _reacquire_after_rejection(self, t_us: int) -> None:
-        """Widen ``P`` when markers have been rejected for long enough (module docstring)."""
-        first, n = self._rejected_since or (t_us, 0)
-        n += 1
+        """Widen ``P`` when markers have been rejected for long enough (module docstring). The run restarts when
+        no marker was rejected for ``marker_reacquire_s``: a burst of bad readings after a quiet spell is no
+        sustained disagreement."""
         p = self.params
+        first, last, n = self._rejected_since or (t_us, t_us, 0)
+        if (t_us - last) * 1e-6 > p.marker_reacquire_s:
+            first, n = t_us, 0
+        n += 1
         if n >= p.marker_reacquire_count and (t_us - first) * 1e-6 >= p.marker_reacquire_s:
             self.P[:3, :3] += np.eye(3) * p.initial_sigma_m**2
+            if len(self.x) > 3:
+                self.P[3, 3] += p.initial_yaw_sigma_rad**2
             self.counts.marker_reacquired += 1
             self._rejected_since = None
         else:
-            self._rejected_since = (first, n)
+            self._rejected_since = (first, t_us, n)
 
     def expected_ground(self, odom: Odometry) -> float:
         """Obstacle-top (or floor) height under the estimated map position ``R_MO p_OB + b``."""
@@ -268,6 +284,22 @@ class MarkerLocalizer:
     def bias_covariance(self) -> Array:
         """3 × 3 covariance of ``b_MO`` [m²]."""
         return self.P[:3, :3].copy()
+
+    @property
+    def yaw_variance(self) -> float:
+        """Variance of ``ψ_MO`` [rad²] (0 without ``estimate_yaw``)."""
+        return float(self.P[3, 3]) if len(self.x) > 3 else 0.0
+
+    def map_position_covariance(self, odom: Odometry) -> Array:
+        """3 × 3 covariance [m²] of ``p_MB = R_MO p_OB + b_MO`` from this filter's ``P`` (``J P Jᵀ``, ``J = [I |
+        ∂(R_MO p_OB)/∂ψ]``: a heading error moves the map position the more, the farther from the odom origin)."""
+        if len(self.x) == 3:
+            return self.P.copy()
+        p = np.asarray(odom.position, dtype=float)
+        J = np.zeros((3, 4))
+        J[:, :3] = np.eye(3)
+        J[:, 3] = rot_z(self.yaw_rad) @ np.array([-p[1], p[0], 0.0])
+        return J @ self.P @ J.T
 
     def map_position(self, odom: Odometry) -> Array:
         """``p_MB = R_MO p_OB + b_MO`` [m] (``R_MO = I`` by Assumption 1 without ``estimate_yaw``)."""
