@@ -66,7 +66,7 @@ def test_ten_minute_ldc2021_flight_with_the_black_wall_keeps_the_localization_an
     (4.7 % of the scored surface) and the part of the wall behind b2 cannot be seen from anywhere else: ~94.5 %
     is the most a flight that stays out of the strip can find.
 
-    Measured (seed 0): localization 9.3 cm / 0.9 cm RMSE against 0.72 m of VO error, one marker re-acquisition
+    Measured (seed 0): localization 9.2 cm / 0.9 cm RMSE against 0.72 m of VO error, one marker re-acquisition
     (markers rejected for 1 s after the VO jumped near the wall, ``MarkerLocalizer``); map recall 92.7 %,
     precision 98.7 %, 0.16 % of free voxels occupied."""
     m = _ten_minute_mapping_flight("ldc2021")
