@@ -53,11 +53,9 @@ import logging
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
 
 from uavgnc.core.detections import MarkerDetection
 from uavgnc.core.messages import Odometry, PointCloud, TransformStamped
@@ -68,12 +66,11 @@ from uavgnc.nav.amcl import Amcl, AmclParams
 from uavgnc.nav.gating import GateResult, all_finite, gated_update
 from uavgnc.nav.likelihood_field import LikelihoodField, LikelihoodFieldParams, OccupancyMap2D
 from uavgnc.nav.marker_localization import Box
-from uavgnc.nav.particle_set import PoseEstimate2D, ScanMoments
+from uavgnc.nav.particle_set import PoseEstimate2D, ScanMoments, scan_information
 from uavgnc.nav.scan import Scan2D, ScanParams, make_scan
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
-_MIN_VARIANCE = 1e-12  # a particle covariance eigenvalue [m², rad²] below this: the set has collapsed
 
 
 @dataclass(frozen=True)
@@ -127,16 +124,6 @@ class HybridCounts:
     clouds: int = 0
     invalid: int = 0
     markers_used: set[int] = field(default_factory=set)
-
-
-def _chi2_ratio_quantile(dof: float, alpha: float) -> float:
-    """The ``alpha`` quantile of ``χ²(dof) / dof`` (cached: the ESS takes few distinct values at 1/16 steps)."""
-    return _chi2_ratio_cached(round(dof * 16.0) / 16.0, alpha)
-
-
-@lru_cache(maxsize=4096)
-def _chi2_ratio_cached(dof: float, alpha: float) -> float:
-    return float(chi2.ppf(alpha, dof)) / dof
 
 
 def _pose2d(odom: Odometry) -> Array:
@@ -317,43 +304,14 @@ class HybridLocalizer:
         return self.fuse_amcl(est, self.amcl.scan_moments)
 
     def amcl_increment(self, moments: ScanMoments) -> tuple[Array, Array, Array, float] | None:
-        """The information one AMCL scan brought (module docstring): ``(H, z, R, var_yaw)``, a pseudo-measurement
-        ``z = H s + v``, ``v ~ N(0, R)``, of ``s = (b_x, b_y, δψ)`` with ``δψ`` the yaw less AMCL's prior yaw
-        (prior variance ``var_yaw``), on the k = 1…3 directions (rows of ``H``) where the scan shrank the
-        particle spread by more than the sampling noise; None if it brought none (or the moments are
-        degenerate)."""
-        p = self.params
-        Sa = 0.5 * (moments.prior_covariance + moments.prior_covariance.T)
-        Sb = 0.5 * (moments.posterior_covariance + moments.posterior_covariance.T)
-        ess = moments.ess_posterior
-        if not (all_finite(Sa, Sb, moments.prior_mean, moments.posterior_mean, moments.odom_pose) and ess >= 2.0):
+        """The information one AMCL scan brought (module docstring; ``nav.particle_set.scan_information``) as a
+        pseudo-measurement ``(H, z, R, var_yaw)`` of ``s = (b_x, b_y, δψ)``, with ``amcl_sigma_min_m``² added to
+        its xy variance; None if the scan brought none."""
+        inc = scan_information(moments, self.params.amcl_info_alpha)
+        if inc is None:
             return None
-        if min(float(np.linalg.eigvalsh(Sa)[0]), float(np.linalg.eigvalsh(Sb)[0])) <= _MIN_VARIANCE:
-            return None  # a collapsed particle set: its covariance is no information
-        Sb = Sb * ess / (ess - 1.0)  # unbiased weighted covariance (reliability weights)
-        # Whitened by the prior (Σ_prior = L L^T): L⁻¹ Σ_post L⁻ᵀ = V diag(r) V^T, so with T = L⁻ᵀ V,
-        # Λ = Σ_post⁻¹ − Σ_prior⁻¹ = T diag(1/r − 1) T^T: T_i^T x is measured with variance r_i / (1 − r_i).
-        # In 3-D: the xy marginals would turn the prior's x–y–ψ correlations into information about x.
-        Li = np.linalg.inv(np.linalg.cholesky(Sa))
-        M = Li @ Sb @ Li.T
-        r, V = np.linalg.eigh(0.5 * (M + M.T))
-        # Without information (ESS − 1) r ~ χ²(ESS − 1) (a weighted subsample of the prior): keeping the draws
-        # below 1 would make information out of the sampling noise, so a direction counts only where r is below
-        # the amcl_info_alpha quantile.
-        keep = r < _chi2_ratio_quantile(ess - 1.0, p.amcl_info_alpha)
-        if not np.any(keep):
-            return None
-        rk = r[keep]
-        H = (Li.T @ V[:, keep]).T  # rows T_i^T
-        d = moments.posterior_mean - moments.prior_mean
-        d[2] = wrap_angle(float(d[2]))
-        # T_i^T z_eq, z_eq = Λ⁻¹ (Σ_post⁻¹ μ_post − Σ_prior⁻¹ μ_prior) = μ_prior + (T_i^T Δμ) / (1 − r_i); as a
-        # measurement of s: the pose is (b + p_OB, ψ_prior + δψ).
-        s0 = np.array([moments.prior_mean[0] - moments.odom_pose[0], moments.prior_mean[1] - moments.odom_pose[1],
-                       0.0])
-        z = H @ s0 + (H @ d) / (1.0 - rk)
-        R = np.diag(rk / (1.0 - rk)) + H[:, :2] @ H[:, :2].T * p.amcl_sigma_min_m**2
-        return H, z, R, float(Sa[2, 2])
+        H, z, R, var_yaw = inc
+        return H, z, R + H[:, :2] @ H[:, :2].T * self.params.amcl_sigma_min_m**2, var_yaw
 
     def fuse_amcl(self, est: PoseEstimate2D, moments: ScanMoments | None) -> GateResult:
         """Fuse what one AMCL scan update brought (``moments``, ``Amcl.scan_moments``) as a pseudo-measurement
