@@ -6,11 +6,16 @@ Clouds: the ZED of ROG-2 along a lawn-mower flight over the LDC 2021 arena (4 ro
 inner-node update) at 0.1 m, with the mapper's 5 m maximum range and with the ZED's full 20 m; the same
 clouds through bare ``pyoctomap.OcTree.insertPointCloud`` with its default non-lazy update as the reference
 (issue 7 goal: >= 0.5 M points/s; OctoMap itself is published at 0.25-0.64 M points/s). Then the map
-queries (occupied voxel centres, a 3-D grid of the arena, a 2-D slice). Clouds: geometric clouds per second
+queries (occupied voxel centres, a 3-D grid of the arena, a 2-D slice), and the same queries as the map grows
+through ``--leaves`` (leaves of the maximum-likelihood tree, the mapper's leaf table): the leaf table is rebuilt
+from OctoMap's ``.ot`` stream after each insertion ("table"), "slice after insert" is what a planner pays for a
+slice right after a cloud (table + slice), the other queries use the cached table; "bt reference" times OctoMap's
+own file path to the same leaves (write the pruned ``.bt`` of a copy, read it back, iterate the leaves in Python:
+how the mapper read them before). Clouds: geometric clouds per second
 (ray cast + stereo noise) at strides 2 and 4, against the rendered path (``CameraRenderer`` depth +
 ``StereoPointCloud``) in the same process (median frame times; ``LP_NUM_THREADS=1`` pins llvmpipe to one core).
 
-Usage: ``MUJOCO_GL=egl python benchmarks/mapping_speed.py [--clouds 96] [--json]``.
+Usage: ``MUJOCO_GL=egl python benchmarks/mapping_speed.py [--clouds 96] [--leaves 10000 30000 70000] [--json]``.
 """
 
 from __future__ import annotations
@@ -19,7 +24,9 @@ import argparse
 import json
 import math
 import os
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -95,6 +102,48 @@ def timed(fn, repeat: int = 3) -> float:
     return best
 
 
+def bt_reference_table(mapper: OctoMapper) -> int:
+    """Leaves of the pruned maximum-likelihood tree through OctoMap's files and its Python leaf iterator."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = pyoctomap.OcTree(mapper.params.resolution_m)
+        tree.readBinary(str(mapper.write_bt(Path(tmp) / "map.bt")))
+    n = 0
+    for it in tree.begin_leafs():
+        c = np.array(it.getCoordinate())
+        n += bool(tree.isNodeOccupied(tree.search(c))) >= 0
+    return n
+
+
+def queries_by_size(clouds: list, targets: list[int]) -> list[dict[str, float]]:
+    """Query times [s] when the map first holds at least each target number of leaves (clouds in flight order)."""
+    lo, hi, band = (-10.0, -5.0, -0.1), (10.0, 5.0, 3.0), (0.5, 1.0)
+    mapper, out, todo = OctoMapper(), [], sorted(targets)
+    for k, (pts, origin) in enumerate(clouds):
+        mapper.insert_cloud(pts, origin)
+        if not todo or len(mapper._leaf_table()[1]) < todo[0]:
+            continue
+        while todo and len(mapper._leaf_table()[1]) >= todo[0]:
+            todo.pop(0)
+
+        def fresh(fn):
+            def run() -> None:
+                mapper._leaves = None  # as after an insertion
+                fn()
+            return run
+
+        t_write = timed(lambda: mapper.tree.write())
+        out.append({"clouds": k + 1, "leaves": len(mapper._leaf_table()[1]),
+                    "live_leaves": mapper.tree.getNumLeafNodes(), "ot_write": t_write,
+                    "table": timed(fresh(mapper._leaf_table)),
+                    "slice_after_insert": timed(fresh(lambda: mapper.slice_2d(band, lo[:2], hi[:2]))),
+                    "slice": timed(lambda: mapper.slice_2d(band, lo[:2], hi[:2])),
+                    "slice_unknown": timed(lambda: mapper.slice_2d(band, lo[:2], hi[:2], unknown_occupied=True)),
+                    "occupied_centres": timed(mapper.occupied_centres),
+                    "grid_3d": timed(lambda: mapper.occupancy_grid_3d(lo, hi)),
+                    "bt_reference": timed(lambda: bt_reference_table(mapper), repeat=1)})
+    return out
+
+
 def clouds_per_second(engine: SimEngine, poses: list, stride: int) -> dict[str, float]:
     spec = next(c for c in vehicle_cameras("rog2") if c.name == "zed")
     params = StereoParams(stride=stride)
@@ -121,6 +170,8 @@ def clouds_per_second(engine: SimEngine, poses: list, stride: int) -> dict[str, 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clouds", type=int, default=96, help="clouds of the flight to insert (<= 288)")
+    ap.add_argument("--leaves", type=int, nargs="*", default=[10000, 30000, 70000],
+                    help="time the queries when the map first has this many leaves")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args()
     engine = SimEngine(load_arena("ldc2021"), vehicle_spec("rog2"))
@@ -128,7 +179,7 @@ def main() -> None:
     poses = [poses[i] for i in np.linspace(0, len(poses) - 1, min(args.clouds, len(poses))).astype(int)]
     clouds = geometric_clouds(engine, poses, stride=2)
     out: dict[str, object] = {"clouds": len(clouds), "stride": 2, "resolution_m": 0.1, "insertion": [],
-                              "queries_s": {}, "geometric_clouds": []}
+                              "queries_s": {}, "queries_by_size_s": [], "geometric_clouds": []}
     for r in (20.0, 5.0):
         res, mapper = insertion(clouds, r)
         out["insertion"].append(res)  # type: ignore[union-attr]
@@ -142,6 +193,7 @@ def main() -> None:
                         "occupancy_grid_3d": timed(lambda: mapper.occupancy_grid_3d(lo, hi)),
                         "slice_2d": timed(lambda: mapper.slice_2d((0.5, 1.0), lo[:2], hi[:2])),
                         "classify_per_point_us": timed(lambda: mapper.classify(clouds[0][0][:2000])) / 2000 * 1e6}
+    out["queries_by_size_s"] = queries_by_size(clouds, args.leaves)
     for stride in (2, 4):
         out["geometric_clouds"].append(clouds_per_second(engine, poses[:40], stride))  # type: ignore[union-attr]
     if args.json:
@@ -155,6 +207,13 @@ def main() -> None:
     q = out["queries_s"]
     print("map queries: " + ", ".join(f"{k} {v:.3g}" + ("" if k.endswith("_us") else " s")
                                       for k, v in q.items()))  # type: ignore[union-attr]
+    print("map queries as the map grows [ms] (slice: band 0.5-1 m over the 20 m x 10 m arena at 0.1 m)")
+    cols = ("ot_write", "table", "slice_after_insert", "slice", "slice_unknown", "occupied_centres", "grid_3d",
+            "bt_reference")
+    print(f"  {'clouds':>6s} {'leaves':>7s} {'live':>7s} " + " ".join(f"{c:>18s}" for c in cols))
+    for r in out["queries_by_size_s"]:  # type: ignore[union-attr]
+        print(f"  {r['clouds']:6d} {r['leaves']:7d} {r['live_leaves']:7d} "
+              + " ".join(f"{1e3 * r[c]:18.1f}" for c in cols))
     print(f"  {'stride':>6s} {'rays':>7s} {'geometric':>14s} {'rendered+stereo':>18s} {'ratio':>6s}")
     for g in out["geometric_clouds"]:  # type: ignore[union-attr]
         print(f"  {g['stride']:6d} {g['rays']:7d} {g['geometric_per_s']:10.1f} /s {g['rendered_per_s']:14.1f} /s "

@@ -5,6 +5,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pyoctomap
 import pytest
 from scipy.ndimage import binary_dilation, binary_erosion
 
@@ -23,9 +24,8 @@ from uavgnc.nav.mapping import (
     OctoMapper,
     bin_points,
     cloud_to_map,
-    solid_grid,
-    voxel_scores,
 )
+from uavgnc.nav.voxel_scoring import solid_grid, voxel_scores
 from uavgnc.sim.camera_specs import vehicle_cameras
 from uavgnc.sim.engine import SimEngine
 from uavgnc.sim.ray_depth import RayDepthCamera
@@ -268,3 +268,128 @@ def test_params_are_validated_and_grids_need_bounds():
     with pytest.raises(ValueError, match="upper > lower"):
         bin_points(np.zeros((1, 3)), (0, 0, 0), (1, 0, 1), RES)
     assert OctoMapper().insert_cloud(np.zeros((0, 3)), np.zeros(3)) == 0
+
+
+def _reference_leaf_table(mapper, tmp_path):
+    """The leaf table as OctoMap's own file path gives it (how the mapper read it before the .ot stream reader):
+    write the pruned maximum-likelihood .bt of a copy, read it back and iterate its leaves."""
+    tree = pyoctomap.OcTree(mapper.params.resolution_m)
+    assert tree.readBinary(str(mapper.write_bt(tmp_path / "reference.bt")))
+    centres, sizes, occ = [], [], []
+    for it in tree.begin_leafs():
+        c = np.array(it.getCoordinate())
+        centres.append(c)
+        sizes.append(it.getSize())
+        occ.append(tree.isNodeOccupied(tree.search(c)))
+    return np.array(centres).reshape(-1, 3), np.array(sizes, dtype=float), np.array(occ, dtype=bool)
+
+
+def _reference_voxels(table, occupied, res):
+    """Every finest voxel centre of the leaves of one class, expanded as the mapper always did."""
+    centres, sizes, occ = table
+    keep = occ if occupied else ~occ
+    centres, sizes = centres[keep], sizes[keep]
+    out = [centres[np.isclose(sizes, res)]]
+    for s in np.unique(sizes[~np.isclose(sizes, res)]):
+        k = round(s / res)
+        offs = (np.stack(np.meshgrid(*[np.arange(k)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) * res - s / 2
+        out.append((centres[sizes == s][:, None, :] + offs[None]).reshape(-1, 3))
+    return np.concatenate(out)
+
+
+def _random_clouds(rng, n_clouds, n_points=4000):
+    """Clouds of a room: floor, two walls, a box and a dense blob (so that pruned leaves of both classes appear),
+    seen from random sensor positions; a few beams are longer than the 5 m range."""
+    clouds = []
+    for _ in range(n_clouds):
+        origin = np.array([rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(0.6, 1.8)])
+        k = n_points // 5
+        floor = np.c_[rng.uniform(-4, 4, (k, 2)), rng.normal(0.0, 0.01, k)]
+        wall_x = np.c_[np.full(k, 3.05), rng.uniform(-4, 4, k), rng.uniform(0, 2.5, k)]
+        wall_y = np.c_[rng.uniform(-4, 4, k), np.full(k, -2.95), rng.uniform(0, 2.5, k)]
+        box = np.c_[rng.uniform(0.4, 1.2, (k, 2)), rng.uniform(0.0, 1.0, k)]
+        blob = rng.uniform([-1.6, 1.2, 0.4], [-1.2, 1.6, 0.8], (k, 3))
+        far = origin + rng.normal(size=(20, 3)) * 4.0
+        clouds.append((np.vstack([floor, wall_x, wall_y, box, blob, far]), origin))
+    return clouds
+
+
+def _assert_queries_match_the_reference(m, table, res):
+    occ_ref, free_ref = _reference_voxels(table, True, res), _reference_voxels(table, False, res)
+    np.testing.assert_array_equal(m.occupied_centres(), occ_ref)  # same centres, same order
+    np.testing.assert_array_equal(m.free_centres(), free_ref)
+    lo, hi = np.array([-0.5, -1.0, 0.2]), np.array([2.0, 1.5, 1.2])
+    inside = np.all((occ_ref >= lo) & (occ_ref <= hi), axis=1)
+    np.testing.assert_array_equal(m.occupied_centres(lo, hi), occ_ref[inside])
+    for lower, upper, r in [((-4.0, -4.0, -0.2), (4.0, 4.0, 2.6), res), ((-3.97, -2.5, 0.03), (2.5, 3.3, 2.0), 0.25),
+                            ((-1.05, -1.05, 0.55), (1.55, 1.25, 0.95), res)]:
+        want = bin_points(occ_ref, lower, upper, r)
+        np.testing.assert_array_equal(m.occupancy_grid_3d(lower, upper, r), want)
+        want_u = want | ~(want | bin_points(free_ref, lower, upper, r))
+        np.testing.assert_array_equal(m.occupancy_grid_3d(lower, upper, r, unknown_occupied=True), want_u)
+    slices = [((0.5, 1.0), (-4.0, -4.0), (4.0, 4.0), res), ((0.55, 0.95), (-2.05, -3.0), (3.0, 2.0), 0.2),
+              ((1.25, 1.25), (-4.0, -4.0), (4.0, 4.0), res), ((-0.05, 0.05), (-3.3, -3.3), (3.3, 3.3), res)]
+    for band, lower, upper, r in slices:  # band edges on voxel centres too (inclusive)
+        in_band_occ, in_band_free = (bin_points(c[(c[:, 2] >= band[0]) & (c[:, 2] <= band[1]), :2], lower, upper, r)
+                                     for c in (occ_ref, free_ref))
+        np.testing.assert_array_equal(m.slice_2d(band, lower, upper, r), in_band_occ)
+        np.testing.assert_array_equal(m.slice_2d(band, lower, upper, r, unknown_occupied=True),
+                                      in_band_occ | ~in_band_free)
+
+
+def test_leaf_table_from_the_ot_stream_equals_octomaps_bt_leaves(tmp_path):
+    rng = np.random.default_rng(11)
+    m = OctoMapper(OctoMapParams(resolution_m=RES))
+    assert len(m.occupied_centres()) == 0 and not m.slice_2d((0.5, 1.0), (-1, -1), (1, 1)).any()
+    clouds = _random_clouds(rng, 6)
+    for pts, origin in clouds[:4]:
+        m.insert_cloud(pts, origin)
+    table = _reference_leaf_table(m, tmp_path)
+    got = m._leaf_table()
+    for a, b in zip(got, table, strict=True):
+        np.testing.assert_array_equal(a, b)  # the same leaves, in the same (depth-first) order
+    sizes, occ = table[1], table[2]
+    assert len(sizes) > 5000 and occ.sum() > 1000
+    assert np.any(sizes[occ] > RES) and np.any(sizes[~occ] >= 4 * RES)  # pruned leaves of both classes
+    _assert_queries_match_the_reference(m, table, RES)
+    # a map read from a .bt holds pruned leaves, which insertion expands again: a mix of depths in the live tree
+    back = OctoMapper.read_bt(m.write_bt(tmp_path / "map.bt"))
+    for pts, origin in clouds[4:]:
+        back.insert_cloud(pts, origin)
+    back_table = _reference_leaf_table(back, tmp_path)
+    for a, b in zip(back._leaf_table(), back_table, strict=True):
+        np.testing.assert_array_equal(a, b)
+    _assert_queries_match_the_reference(back, back_table, RES)
+    n_before = len(back.occupied_centres())
+    back.insert_cloud(*_random_clouds(rng, 1)[0])  # insertion invalidates the cached table
+    assert len(back.occupied_centres()) != n_before
+    np.testing.assert_array_equal(back.occupied_centres(),
+                                  _reference_voxels(_reference_leaf_table(back, tmp_path), True, RES))
+
+
+def test_ot_stream_walk_counts_the_nodes_it_used():
+    from uavgnc.nav.octree_stream import stream_leaves as _stream_leaves
+
+    def walk(children, log_odds):
+        return _stream_leaves(np.array(children, np.uint8), np.array(log_odds, np.float32), np.float32(0.0))
+
+    key, depth, occ, used = walk([0b10000001, 0, 0], [0.3, -1.0, 2.0])  # root with children 0 and 7
+    assert used == 3 and list(depth) == [1, 1] and list(occ) == [False, True]
+    half = 1 << 15
+    assert list(key) == [0, half + (half << 16) + (half << 32)]  # the minimum corners of octants 0 and 7
+    assert walk([0b11, 0], [0.0, 0.0])[3] == -1  # a missing child: the stream is inconsistent
+    assert walk([0, 0], [0.0, 0.0])[3] == 1  # a node after the tree is complete is not read
+
+
+def test_voxel_sets_use_the_mappers_occupancy_threshold():
+    rng = np.random.default_rng(5)
+    clouds = _random_clouds(rng, 3, n_points=2000)
+    maps = [OctoMapper(OctoMapParams(occupancy_threshold=t)) for t in (0.5, 0.8)]
+    for m in maps:
+        for pts, origin in clouds:
+            m.insert_cloud(pts, origin)
+    default, strict = maps
+    assert 0 < len(strict.occupied_centres()) < 0.9 * len(default.occupied_centres())  # 1 hit: p = 0.7 < 0.8
+    occ, free = strict.occupied_centres(), strict.free_centres()
+    assert np.all(strict.classify(occ) == OCCUPIED) and np.all(strict.classify(free[::7]) == FREE)
+    assert len(occ) + len(free) == len(default.occupied_centres()) + len(default.free_centres())

@@ -12,7 +12,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from uavgnc.nav.mapping import OctoMapper, voxel_scores
+from uavgnc.nav.mapping import OctoMapper
+from uavgnc.nav.voxel_scoring import voxel_scores
 from uavgnc.sim.arena import ArenaSpec
 
 Box = tuple[float, float, float, float, float, float]

@@ -13,10 +13,11 @@ from uavgnc.nav.elevation import ElevationGrid, elevation_from_octomap, elevatio
 from uavgnc.nav.gating import GateResult, chi2_threshold
 from uavgnc.nav.hybrid_localization import HybridLocalizer, HybridLocalizerParams
 from uavgnc.nav.likelihood_field import LikelihoodField, OccupancyMap2D
-from uavgnc.nav.mapping import OctoMapParams, OctoMapper, voxel_scores
+from uavgnc.nav.mapping import OctoMapParams, OctoMapper
 from uavgnc.nav.marker_localization import Box, MarkerLocalizer, MarkerLocalizerParams
 from uavgnc.nav.scan import ScanParams
 from uavgnc.nav.target_tracking import TargetTracker, TargetTrackerParams
+from uavgnc.nav.voxel_scoring import voxel_scores
 
 __all__ = [
     "AltimeterBiasFilter",

@@ -16,7 +16,15 @@ voxel (grids with ``lower`` a multiple of the map resolution and the same resolu
 themselves). ``write_bt``/``OctoMapper.read_bt`` store the maximum-likelihood tree as an OctoMap ``.bt``
 file (opens in octovis). The elevation grid of §5.1.2 lives in ``nav.elevation``.
 
-``voxel_scores`` compares occupied voxels with ground-truth boxes (see its docstring for the definition).
+The voxel sets and grids read the leaves of the maximum-likelihood tree without files or a Python loop over
+nodes: ``OcTree.write()`` streams the live tree in OctoMap's ``.ot`` layout (depth first, children 0..7, each
+node a float32 log-odds and a byte whose bit i says that child i exists), a numba kernel walks that stream
+into the leaves' keys and depths, and OctoMap's ``toMaxLikelihood`` + ``prune`` (which ``writeBinary`` applies
+before writing a ``.bt``) are replayed on the leaf list: the same leaves, in the same order, as reading back
+the ``.bt`` and iterating its leaves. The table is cached until the next insertion; grids and slices expand
+only the leaves that meet their bounds.
+
+``nav.voxel_scoring`` compares occupied voxels with ground-truth boxes.
 """
 
 from __future__ import annotations
@@ -25,24 +33,21 @@ import dataclasses
 import math
 import os
 import tempfile
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyoctomap
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import binary_dilation
 
 from uavgnc.core.messages import PointCloud
 from uavgnc.core.params import check_positive, unit
 from uavgnc.core.rotations import quat_to_rotmat
 from uavgnc.core.transforms import Transform
-from uavgnc.nav.marker_localization import Box
+from uavgnc.nav.octree_stream import key_centres, max_likelihood_prune, ot_nodes, split_classes, stream_leaves
 
 Array = NDArray[np.float64]
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
-
 
 @dataclass(frozen=True)
 class OctoMapParams:
@@ -129,7 +134,9 @@ class OctoMapper:
         self.tree = self._new_tree(self.params.resolution_m)
         self.n_points = 0  # points inserted so far
         self.n_clouds = 0
-        self._leaves: tuple[Array, Array, NDArray[np.bool_]] | None = None
+        self._leaves: tuple[Array, Array, NDArray[np.bool_]] | None = None  # see _leaf_table
+        self._classes: dict[bool, tuple[Array, Array, Array]] = {}  # its occupied / free leaves (split_classes)
+        self._expanded: dict[bool, Array] = {}  # full voxel sets of the cached leaf table (_voxels)
         self._stale = False  # inner nodes not yet updated since the last insertion
 
     def sync(self) -> pyoctomap.OcTree:
@@ -198,27 +205,36 @@ class OctoMapper:
     # --- voxel sets ----------------------------------------------------------------------------------------
     def _leaf_table(self) -> tuple[Array, Array, NDArray[np.bool_]]:
         """(centres (n, 3) [m], sides (n,) [m], occupied (n,)) of the leaves of the pruned maximum-likelihood
-        tree (same occupied/free voxels as the live map, far fewer leaves), cached until the next insertion."""
+        tree (same occupied/free voxels as the live map, far fewer leaves), depth first as OctoMap iterates
+        them, cached until the next insertion (see the module docstring)."""
         if self._leaves is None:
-            with tempfile.TemporaryDirectory() as tmp:
-                tree = pyoctomap.OcTree(self.params.resolution_m)
-                tree.readBinary(str(self._write_ml(Path(tmp) / "map.bt")))
-            centres, sizes, occ = [], [], []
-            for it in tree.begin_leafs():
-                c = np.array(it.getCoordinate())
-                centres.append(c)
-                sizes.append(it.getSize())
-                occ.append(tree.isNodeOccupied(tree.search(c)))
-            self._leaves = (np.array(centres).reshape(-1, 3), np.array(sizes, dtype=float),
-                            np.array(occ, dtype=bool))
+            log_odds, children = ot_nodes(self.tree)
+            threshold = np.float32(self.tree.getOccupancyThresLog())  # OctoMap: occupied when log-odds >= it
+            key, depth, occ, n_read = stream_leaves(children, log_odds, threshold)
+            if n_read != len(children):
+                raise ValueError(f"OctoMap .ot stream of {len(children)} nodes is inconsistent (read {n_read})")
+            key, depth, occ = max_likelihood_prune(key, depth, occ)
+            centres, sizes = key_centres(key, depth, float(self.tree.getResolution()))
+            self._leaves = (centres, sizes, occ)
+            self._classes = dict(zip((True, False), split_classes(centres, sizes, occ), strict=True))
+            self._expanded = {}
         return self._leaves
 
-    def _voxels(self, occupied: bool) -> Array:
+    def _voxels(self, occupied: bool, box: tuple[Array, Array] | None = None) -> Array:
         """Centres (n, 3) [m] of all finest-resolution voxels that are occupied (or free), pruned leaves
-        expanded."""
-        centres, sizes, occ = self._leaf_table()
-        keep = occ if occupied else ~occ
-        centres, sizes = centres[keep], sizes[keep]
+        expanded; with ``box`` = (lower, upper) [m] only those of the leaves whose cube comes within one leaf
+        side of the box (a superset of the voxels in it: callers filter exactly). The full sets are cached."""
+        self._leaf_table()
+        centres, sizes, extent = self._classes[occupied]
+        if box is not None and np.all(extent[0] >= box[0]) and np.all(extent[1] <= box[1]):
+            box = None  # every leaf lies inside the box: the cached full set
+        if box is None and occupied in self._expanded:
+            return self._expanded[occupied]
+        if box is not None:
+            for axis in (2, 0, 1):  # the altitude first: slices keep a thin band
+                c, margin = centres[:, axis], 1.5 * sizes  # half a side plus a side
+                sel = (c + margin >= box[0][axis]) & (c - margin <= box[1][axis])
+                centres, sizes = centres[sel], sizes[sel]
         res = self.tree.getResolution()
         out = [centres[np.isclose(sizes, res)]]
         for s in np.unique(sizes[~np.isclose(sizes, res)]):
@@ -226,12 +242,17 @@ class OctoMapper:
             offs = (np.stack(np.meshgrid(*[np.arange(k)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) * res - s / 2
             c = centres[sizes == s]
             out.append((c[:, None, :] + offs[None]).reshape(-1, 3))
-        return np.concatenate(out) if out else np.zeros((0, 3))
+        voxels = np.concatenate(out) if out else np.zeros((0, 3))
+        if box is None:
+            self._expanded[occupied] = voxels
+        return voxels
 
     def occupied_centres(self, lower_m: ArrayLike | None = None, upper_m: ArrayLike | None = None) -> Array:
         """Centres (n, 3) [m] of the occupied voxels (at the map resolution), optionally only those inside
         ``[lower, upper]``."""
         c = self._voxels(True)
+        if lower_m is None and upper_m is None:
+            return c.copy()  # the cached set stays untouched
         if lower_m is not None:
             c = c[np.all(c >= np.asarray(lower_m, dtype=float), axis=1)]
         if upper_m is not None:
@@ -240,7 +261,7 @@ class OctoMapper:
 
     def free_centres(self) -> Array:
         """Centres (n, 3) [m] of the known free voxels (at the map resolution)."""
-        return self._voxels(False)
+        return self._voxels(False).copy()
 
     # --- dense grids ---------------------------------------------------------------------------------------
     def occupancy_grid_3d(self, lower_m: ArrayLike, upper_m: ArrayLike, resolution_m: float | None = None, *,
@@ -248,9 +269,11 @@ class OctoMapper:
         """Boolean grid ``[ix, iy, iz]`` over ``[lower, upper]`` [m] (cell convention of the module docstring):
         True where a cell holds an occupied voxel centre (or, with ``unknown_occupied``, no known one)."""
         res = self.params.resolution_m if resolution_m is None else resolution_m
-        occ = bin_points(self._voxels(True), lower_m, upper_m, res)
+        lo, shape = grid_shape(lower_m, upper_m, res)
+        box = (lo, lo + np.asarray(shape) * res)  # the cells' extent (bin_points keeps the voxels inside it)
+        occ = bin_points(self._voxels(True, box), lower_m, upper_m, res)
         if unknown_occupied:
-            occ |= ~(occ | bin_points(self._voxels(False), lower_m, upper_m, res))
+            occ |= ~(occ | bin_points(self._voxels(False, box), lower_m, upper_m, res))
         return occ
 
     def slice_2d(self, z_band_m: tuple[float, float], lower_xy_m: ArrayLike, upper_xy_m: ArrayLike,
@@ -264,12 +287,14 @@ class OctoMapper:
         if not hi >= lo:
             raise ValueError(f"altitude band must have z_hi >= z_lo, got {z_band_m!r}")
         res = self.params.resolution_m if resolution_m is None else resolution_m
+        lo_xy, shape = grid_shape(lower_xy_m, upper_xy_m, res)
+        box = (np.r_[lo_xy, lo], np.r_[lo_xy + np.asarray(shape) * res, hi])  # the band over the cells' extent
 
         def band(c: Array) -> NDArray[np.bool_]:
             return bin_points(c[(c[:, 2] >= lo) & (c[:, 2] <= hi), :2], lower_xy_m, upper_xy_m, res)
 
-        occ = band(self._voxels(True))
-        return occ | ~band(self._voxels(False)) if unknown_occupied else occ
+        occ = band(self._voxels(True, box))
+        return occ | ~band(self._voxels(False, box)) if unknown_occupied else occ
 
     # --- files ---------------------------------------------------------------------------------------------
     def _write_ml(self, path: Path) -> Path:
@@ -302,95 +327,3 @@ class OctoMapper:
         if not math.isclose(res, mapper.params.resolution_m):
             mapper.params = dataclasses.replace(mapper.params, resolution_m=res)
         return mapper
-
-
-# --- scoring against ground truth ------------------------------------------------------------------------
-@dataclass(frozen=True)
-class VoxelScores:
-    """Map quality against ground-truth boxes (``voxel_scores``); counts in voxels.
-
-    Attributes:
-        n_surface: visible surface voxels of the true obstacles inside the bounds.
-        n_found: surface voxels with an occupied voxel within the tolerance.
-        n_occupied: occupied voxels inside the bounds.
-        n_true_positive: occupied voxels within the tolerance of a true obstacle.
-        n_free: voxels farther than the tolerance from every obstacle.
-        n_false_positive: occupied voxels among those free ones.
-        recall: n_found / n_surface [−]; precision: n_true_positive / n_occupied [−];
-        false_positive_rate: n_false_positive / n_free [−].
-    """
-
-    n_surface: int
-    n_found: int
-    n_occupied: int
-    n_true_positive: int
-    n_free: int
-    n_false_positive: int
-
-    @property
-    def recall(self) -> float:
-        return self.n_found / self.n_surface if self.n_surface else float("nan")
-
-    @property
-    def precision(self) -> float:
-        return self.n_true_positive / self.n_occupied if self.n_occupied else float("nan")
-
-    @property
-    def false_positive_rate(self) -> float:
-        return self.n_false_positive / self.n_free if self.n_free else float("nan")
-
-
-def solid_grid(boxes: Sequence[Box], lower_m: ArrayLike, upper_m: ArrayLike, resolution_m: float) -> NDArray[np.bool_]:
-    """3-D grid (``grid_shape``) of the cells whose cube overlaps a box ``(x0, y0, z0, x1, y1, z1)`` [m] with
-    a positive volume (a face lying on a cell boundary does not fill the cell beyond it)."""
-    lo, shape = grid_shape(lower_m, upper_m, resolution_m)
-    edges = [lo[a] + np.arange(shape[a] + 1) * resolution_m for a in range(3)]
-    eps = 1e-6 * resolution_m
-    solid = np.zeros(shape, dtype=bool)
-    for i, box in enumerate(boxes):
-        b = np.asarray(box, dtype=float).ravel()
-        if b.shape != (6,) or not np.all(np.isfinite(b)) or np.any(b[3:] <= b[:3]):
-            raise ValueError(f"boxes[{i}] must be (x0, y0, z0, x1, y1, z1) [m] with x1 > x0 etc., got {box!r}")
-        sel = [(edges[a][:-1] < b[3 + a] - eps) & (edges[a][1:] > b[a] + eps) for a in range(3)]
-        solid[np.ix_(*sel)] = True
-    return solid
-
-
-def voxel_scores(occupied_centres: ArrayLike, boxes: Sequence[Box], lower_m: ArrayLike, upper_m: ArrayLike,
-                 resolution_m: float, tolerance_cells: int = 1, *, background: Sequence[Box] = ()) -> VoxelScores:
-    """Recall, precision and false-positive rate of occupied voxels against axis-aligned boxes.
-
-    Definition (fair to a depth sensor): on the grid of ``resolution_m`` covering ``[lower, upper]`` [m]
-    (``lower`` a multiple of the map resolution makes its cells the OctoMap voxels), a cell is *solid* when
-    it overlaps a true box with a positive volume (``solid_grid``). Voxels inside a solid can never be
-    observed, so the obstacle voxels scored for recall are the *surface* voxels: solid cells with at least
-    one face neighbour inside the bounds that is not solid (the floor, a wall or a net counts when given
-    as a box; box faces resting on the floor, against another box or on the bounds are not surfaces). A
-    surface voxel is *found* when an occupied voxel lies within ``tolerance_cells`` (Chebyshev distance in
-    cells) of it: a surface on a cell boundary is hit on either side of it by beams with a depth noise of a
-    few centimetres. An occupied voxel is a true positive when it lies within the tolerance of a solid cell;
-    *free* cells are those farther than the tolerance from every solid cell, and an occupied free cell is a
-    false positive. Recall = found / surface; precision = true positives / occupied; false-positive rate =
-    false positives / free cells (all free cells in the bounds, observed or not).
-
-    ``background`` boxes (e.g. the floor slab below z = 0) are solid — they hide faces and their voxels are
-    not false positives — but their surfaces are not scored for recall (obstacles only).
-    """
-    if not (isinstance(tolerance_cells, int) and tolerance_cells >= 0):
-        raise ValueError(f"tolerance_cells must be an integer >= 0, got {tolerance_cells!r}")
-    scored = solid_grid(boxes, lower_m, upper_m, resolution_m)
-    solid = scored | solid_grid(background, lower_m, upper_m, resolution_m) if len(background) else scored
-    occ = bin_points(occupied_centres, lower_m, upper_m, resolution_m)
-    padded = np.pad(solid, 1, constant_values=True)  # outside the bounds counts as solid: no surface there
-    exposed = np.zeros_like(solid)
-    for a in range(3):
-        for step in (-1, 1):
-            exposed |= ~np.roll(padded, step, axis=a)[1:-1, 1:-1, 1:-1]
-    surface = scored & exposed
-    cube = np.ones((3, 3, 3), dtype=bool)
-    t = tolerance_cells
-    near_occ = binary_dilation(occ, cube, iterations=t) if t else occ
-    near_solid = binary_dilation(solid, cube, iterations=t) if t else solid
-    return VoxelScores(n_surface=int(surface.sum()), n_found=int((surface & near_occ).sum()),
-                       n_occupied=int(occ.sum()), n_true_positive=int((occ & near_solid).sum()),
-                       n_free=int((~near_solid).sum()), n_false_positive=int((occ & ~near_solid).sum()))
