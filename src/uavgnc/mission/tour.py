@@ -58,7 +58,6 @@ class TourParams:
     dwell_s: float = unit("s", 3.0, "hover over each goal")
     flight_time_s: float = unit("s", 600.0, "tour length; then land")
     settled_speed_m_s: float = unit("m/s", 0.1, "take-off hover counts as settled below this speed")
-    look_around: bool = unit("", False, "turn a full circle in yaw while hovering over each goal (mapping)")
     yaw_rate_rad_s: float = unit("rad/s", 0.5, "turn rate toward a goal's yaw")
     lap_altitudes_m: tuple[float, ...] = unit("m", (), "altitude of each lap of the goals, cycled; () = altitude_m")
     clearance_sigmas: float = unit("", 0.0, "extra clearance in σ of the horizontal position estimate (0: none)")
@@ -127,9 +126,9 @@ class WaypointTour:
         self.grid = GridSpec.covering(lo[:2], hi[:2], p.resolution_m)
         self._known_map = known_map
         self.altitudes = p.lap_altitudes_m or (p.altitude_m,)
-        # (altitude, extra clearance) → (occupancy, graph, search), built when first needed
-        self._planners = {(alt, 0.0): self._planner_at(alt) for alt in dict.fromkeys(self.altitudes)}
-        self.occupancy, self._graph, self._search = self._planners[(self.altitudes[0], 0.0)]
+        # (altitude, extra clearance) → (occupancy, graph, search), built when first needed (``_planner``)
+        self._planners: dict[tuple[float, float], tuple[np.ndarray, GridGraph, GridSearch]] = {}
+        self.occupancy, self._graph, self._search = self._planner(self.altitudes[0])
         for i, g in enumerate(self.goals):
             for alt in ((g[2],) if math.isfinite(g[2]) else self.altitudes):
                 cell = self.grid.cell_of(g[:2])
@@ -147,7 +146,6 @@ class WaypointTour:
         self._arrived_us = 0
         self._hold = np.zeros(3)
         self._tour_start_us: int | None = None
-        self._look_around = False
         self.legs_flown = 0
         self.planning_failures = 0
 
@@ -212,14 +210,11 @@ class WaypointTour:
         return xy
 
     def _setpoint(self, t_us: int, position: np.ndarray, velocity: np.ndarray | None = None,
-                  acceleration: np.ndarray | None = None, yaw: float | None = None,
-                  yaw_rate: float | None = None) -> TrajectorySetpoint:
+                  acceleration: np.ndarray | None = None) -> TrajectorySetpoint:
         zero = np.zeros(3)
-        if yaw is None:
-            yaw, yaw_rate = self._turn_yaw(t_us)
+        yaw, yaw_rate = self._turn_yaw(t_us)
         return TrajectorySetpoint(t_us, position, zero if velocity is None else velocity,
-                                  zero if acceleration is None else acceleration, yaw,
-                                  0.0 if yaw_rate is None else yaw_rate)
+                                  zero if acceleration is None else acceleration, yaw, yaw_rate)
 
     def _turn_yaw(self, t_us: int) -> tuple[float, float]:
         """Heading set-point and feed-forward rate [rad, rad/s] of the turn toward the goal's yaw at ``t_us``."""
@@ -259,7 +254,6 @@ class WaypointTour:
             self.planning_failures += 1
             self._goal_index += 1  # skip an unreachable goal this round: hover where it is, heading kept
             self._hold = here
-            self._look_around = False
             self._stage, self._leg_start_us, self._arrived_us = _Stage.DWELLING, t_us, t_us
             return
         if math.isfinite(goal[3]):
@@ -301,23 +295,14 @@ class WaypointTour:
             if tau >= self._leg.duration:
                 self.legs_flown += 1
                 self._hold = self._leg.waypoints[-1].copy()
-                viewing = math.isfinite(self.goals[self._goal_index % len(self.goals)][3])
                 self._goal_index += 1
                 self._stage, self._leg_start_us = _Stage.DWELLING, t
                 self._arrived_us = max(t, self._turn_end_us())
-                self._look_around = self.params.look_around and not viewing
                 return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
             s = self._leg.sample(tau)
             return CompanionOutputs(setpoint=self._setpoint(t, s.position[0], s.velocity[0], s.acceleration[0]))
-        dwell = us_to_seconds(t - self._arrived_us)
-        if dwell >= self.params.dwell_s:
+        if us_to_seconds(t - self._arrived_us) >= self.params.dwell_s:
             self._start_leg(t, self._hold, odom)
-            return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
-        if self._look_around and self.params.dwell_s > 0 and dwell >= 0:
-            yaw, _ = self._turn_yaw(t)
-            rate = 2 * math.pi / self.params.dwell_s
-            return CompanionOutputs(setpoint=self._setpoint(t, self._hold, yaw=wrap_angle(yaw + rate * dwell),
-                                                            yaw_rate=rate))
         return CompanionOutputs(setpoint=self._setpoint(t, self._hold))
 
 
