@@ -100,8 +100,8 @@ class DriftSource(Protocol):
 
     ``topics``: the topics to subscribe to; ``accepts(message)``: False for readings that are expected but not
     for this filter (counted, never fused: e.g. a ground robot's marker); ``fuse(topic, message, odom)``: one
-    correction with the estimate of the reading's capture time; ``bias``: ``b_MO`` [m]; ``transform(t_us)``:
-    the TF edge to publish; ``position_covariance(odom)``: 3 × 3 [m²] that the filter adds to the map position
+    correction with the estimate of the reading's capture time; ``transform(t_us)``: the TF edge to publish
+    (``b_MO`` and ``R_MO``); ``position_covariance(odom)``: 3 × 3 [m²] that the filter adds to the map position
     ``R_MO p_OB + b_MO`` of ``odom`` (with a heading state, ``J P Jᵀ``: it grows with the distance from the
     odom origin); ``yaw_variance``: of ψ_MO [rad²] (0 without a heading state).
     """
@@ -111,9 +111,6 @@ class DriftSource(Protocol):
     def accepts(self, message: object) -> bool: ...
 
     def fuse(self, topic: str, message: object, odom: Odometry) -> None: ...
-
-    @property
-    def bias(self) -> NDArray[np.float64]: ...
 
     def position_covariance(self, odom: Odometry) -> NDArray[np.float64]: ...
 
@@ -140,10 +137,6 @@ class MarkerMapSource:
             self.localizer.update_range(message, odom)
         elif isinstance(message, MarkerDetection):
             self.localizer.update_marker(message, odom)
-
-    @property
-    def bias(self) -> NDArray[np.float64]:
-        return self.localizer.bias
 
     def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
         return self.localizer.map_position_covariance(odom)
@@ -183,10 +176,6 @@ class SlamSource:
             R = 0.5 * (R + R.T) + np.eye(3) * self.qr_sigma_floor_m**2
             self.slam.update_qr(message.t_us, message.text, message.pose.position, message.frame_id, odom, R)
 
-    @property
-    def bias(self) -> NDArray[np.float64]:
-        return self.slam.bias
-
     def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
         return self.slam.P[:3, :3].copy()
 
@@ -218,11 +207,6 @@ class HybridSource:
             self.hybrid.update_cloud(message, odom)
         elif isinstance(message, MarkerDetection):
             self.hybrid.update_marker(message, odom)
-
-    @property
-    def bias(self) -> NDArray[np.float64]:
-        x, y = self.hybrid.bias
-        return np.array([x, y, self.hybrid.height_bias_m])
 
     def position_covariance(self, odom: Odometry) -> NDArray[np.float64]:
         c = np.zeros((3, 3))

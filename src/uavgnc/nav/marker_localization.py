@@ -281,11 +281,6 @@ class MarkerLocalizer:
         return float(self.x[3]) if len(self.x) > 3 else 0.0
 
     @property
-    def bias_covariance(self) -> Array:
-        """3 × 3 covariance of ``b_MO`` [m²]."""
-        return self.P[:3, :3].copy()
-
-    @property
     def yaw_variance(self) -> float:
         """Variance of ``ψ_MO`` [rad²] (0 without ``estimate_yaw``)."""
         return float(self.P[3, 3]) if len(self.x) > 3 else 0.0
@@ -304,7 +299,7 @@ class MarkerLocalizer:
     def map_position(self, odom: Odometry) -> Array:
         """``p_MB = R_MO p_OB + b_MO`` [m] (``R_MO = I`` by Assumption 1 without ``estimate_yaw``)."""
         p = np.asarray(odom.position, dtype=float)
-        return self.x[:3] + (rot_z(self.yaw_rad) @ p if len(self.x) > 3 else p)
+        return self.x[:3] + rot_z(self.yaw_rad) @ p
 
     def transform(self, t_us: int | None = None) -> TransformStamped:
         """The map → odom TF edge that this filter publishes (§4.3.2; ``R_MO = R_z(ψ_MO)``)."""
