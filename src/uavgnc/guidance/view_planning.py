@@ -233,11 +233,12 @@ def plan_views(positions_m: ArrayLike, yaws_rad: ArrayLike, samples: FaceSamples
     p = params or ViewPlanParams()
     pos = np.asarray(positions_m, float).reshape(-1, 3)
     yaw = np.asarray(yaws_rad, float).reshape(-1)
+    cam = camera or ViewCamera()
     n_s = len(samples)
     coverable = np.zeros(n_s, bool)
     sets: list[NDArray[np.int64]] = []
     for i0 in range(0, len(pos), 256):  # in chunks: the full (positions, yaws, samples) array can reach 100s of MB
-        seen = visible_samples(pos[i0:i0 + 256], yaw, samples, boxes, camera or ViewCamera())
+        seen = visible_samples(pos[i0:i0 + 256], yaw, samples, boxes, cam)
         coverable |= seen.reshape(-1, n_s).any(axis=0)
         sets.extend(np.flatnonzero(seen[i, j]) for i in range(len(seen)) for j in range(len(yaw)))
     covered = np.zeros(n_s, bool) if already_seen is None else np.asarray(already_seen, bool).copy()

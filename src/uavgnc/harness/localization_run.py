@@ -272,7 +272,7 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
         # AMCL's error reaches 0.3-0.4 m where the ZED2i sees a single flat wall: the 0.45 m clearance of the
         # tour left ~0.2 m past the propeller tips, and a survey of the field touched box b5 after ~9 minutes;
         # 0.65 m keeps about 4 sigma. The views at one altitude (the scan's height band is set for it): facing
-        # the box faces at 1-4 m also gives AMCL walls to see (240 s: 5.1 / 5.4 cm for seeds 0 / 1, against
+        # the box faces at 1-4 m also gives AMCL walls to see (240 s: 6.0 / 6.3 cm for seeds 0 / 1, against
         # 8.5 / 14.8 cm on a serpentine survey; views at 1.0/1.5/2.4 m: 9.6 cm over 600 s).
         tour, views = _view_tour(kmap, p, dataclasses.replace(
             p.tour, net_clearance_m=1.3, clearance_m=max(p.tour.clearance_m, 0.65), dwell_s=MAPPING_DWELL_S),
