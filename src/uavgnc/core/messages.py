@@ -388,3 +388,30 @@ class CompressedImage(Message):
     format: str
     data: bytes
     frame_id: str
+
+
+# --- power (battery) -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class BatteryState(Message):
+    """State of the flight battery (sensor_msgs/BatteryState; the pack model is ``uavgnc.sim.battery``).
+
+    ``voltage_v``: loaded pack voltage [V]; ``current_a``: discharge current [A], positive out of the pack (as
+    PX4's battery_status; ROS writes it negated); ``charge_ah`` / ``capacity_ah``: remaining / rated charge
+    [Ah]; ``percentage``: remaining charge 0…1; ``power_w``: electric power delivered [W] (no ROS field);
+    ``n_cells``: cells in series; ``empty``: the pack is exhausted and the motors are cut (ROS health DEAD).
+    """
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/BatteryState"
+    t_us: int
+    voltage_v: float
+    current_a: float
+    charge_ah: float
+    capacity_ah: float
+    percentage: float
+    power_w: float = math.nan
+    n_cells: int = 0
+    empty: bool = False
+    temperature_c: float = math.nan
+    frame_id: str = "base_link"

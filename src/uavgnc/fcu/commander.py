@@ -20,6 +20,11 @@ Rules (PX4-like; every refusal is a return value plus ``VehicleStatus.reason``, 
   clears); still nothing after ``failsafe_hold_s`` → LAND (stays LAND until a new command).
 - Auto-disarm: landed in HOLD/OFFBOARD/LAND after having been airborne; ARMED without take-off for
   ``preflight_disarm_s`` (PX4 COM_DISARM_PRFLT).
+- Low battery (``handle_battery``; PX4 BAT_LOW_THR with COM_LOW_BAT_ACT = land): once the remaining charge
+  is below ``low_battery_fraction`` (or the pack reports empty) the battery is *low* for good (latched: a
+  coulomb count only falls). Airborne in TAKEOFF, HOLD or OFFBOARD → LAND here with ``failsafe`` (a take-off
+  that has not lifted off yet is aborted: DISARMED); ARM, TAKEOFF, HOLD and OFFBOARD are refused while low;
+  LAND and DISARM stay allowed. Without battery messages nothing changes.
 
 Set-point freshness is judged on the set-point's own stamp ``t_us``: the companion shares the lockstep
 clock of the simulation.
@@ -32,7 +37,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavgnc.core.messages import CommandKind, FlightMode, Odometry, TrajectorySetpoint, VehicleCommand, VehicleStatus
+from uavgnc.core.messages import (
+    BatteryState,
+    CommandKind,
+    FlightMode,
+    Odometry,
+    TrajectorySetpoint,
+    VehicleCommand,
+    VehicleStatus,
+)
 from uavgnc.core.params import check_positive, unit
 from uavgnc.core.rotations import yaw_of_quat
 
@@ -51,6 +64,8 @@ class CommanderParams:
     setpoint_timeout_s: float = unit("s", 0.5, "offboard set-point loss → failsafe HOLD (PX4 COM_OF_LOSS_T)")
     failsafe_hold_s: float = unit("s", 3.0, "failsafe HOLD this long without set-points → LAND")
     preflight_disarm_s: float = unit("s", 10.0, "ARMED without take-off this long → disarm (inf: never)")
+    low_battery_fraction: float = unit("-", 0.15, "remaining charge below which the commander lands "
+                                       "(PX4 BAT_LOW_THR, COM_LOW_BAT_ACT = land; 0: never)")
 
     def __post_init__(self) -> None:
         check_positive(
@@ -65,6 +80,9 @@ class CommanderParams:
         )
         if not self.preflight_disarm_s > 0:
             raise ValueError(f"{type(self).__name__}.preflight_disarm_s must be > 0, got {self.preflight_disarm_s!r}")
+        if not 0.0 <= self.low_battery_fraction < 1.0:
+            raise ValueError(f"{type(self).__name__}.low_battery_fraction must be in [0, 1), "
+                             f"got {self.low_battery_fraction!r}")
 
 
 def setpoint_problem(sp: TrajectorySetpoint) -> str:
@@ -108,6 +126,8 @@ class Commander:
         self._target = np.zeros(3)  # hold / take-off target / land point [m]
         self._yaw = 0.0
         self._takeoff_z0 = 0.0
+        self.battery: BatteryState | None = None  # latest battery state (None: none received)
+        self.battery_low = False
 
     @property
     def armed(self) -> bool:
@@ -139,6 +159,19 @@ class Commander:
         self._sp, self._sp_t_us = sp, sp.t_us
         return True
 
+    def handle_battery(self, battery: BatteryState) -> None:
+        """Store the latest battery state; the low-battery failsafe acts at the next ``advance``."""
+        self.battery = battery
+        if not self.battery_low and (battery.empty or battery.percentage < self.params.low_battery_fraction):
+            self.battery_low = True
+
+    def _battery_text(self) -> str:
+        b = self.battery
+        if b is not None and b.empty:
+            return "battery empty"
+        pct = f"{b.percentage:.1%}" if b is not None else "?"
+        return f"low battery ({pct} < {self.params.low_battery_fraction:.0%})"
+
     def _reject(self, kind: CommandKind, why: str) -> bool:
         self.reason = f"{kind.value} rejected: {why}"
         return False
@@ -148,6 +181,8 @@ class Commander:
         t, k, mode = cmd.t_us, cmd.kind, self.mode
         self._now_us = max(self._now_us, t)
         self.landed = landed
+        if self.battery_low and k not in (CommandKind.LAND, CommandKind.DISARM):
+            return self._reject(k, self._battery_text())
         if k is CommandKind.ARM:
             if self.armed:
                 return self._reject(k, "already armed")
@@ -225,6 +260,15 @@ class Commander:
         elif self.has_taken_off and mode is not FlightMode.TAKEOFF:
             self._set_mode(FlightMode.DISARMED, t_us, "landed: auto-disarm")
             return False
+        if self.battery_low and mode is not FlightMode.LAND:
+            if mode is FlightMode.TAKEOFF and landed and not self.has_taken_off:
+                self._set_mode(FlightMode.DISARMED, t_us, f"failsafe: {self._battery_text()} → take-off aborted")
+                return False
+            if estimate is not None:  # (without an estimate: at the first step that has one)
+                self._hold_here(estimate)
+                self.failsafe, self._failsafe_t_us = True, t_us
+                self._set_mode(FlightMode.LAND, t_us, f"failsafe: {self._battery_text()} → land")
+                return True
         if mode is FlightMode.OFFBOARD and not self._sp_fresh(t_us):
             if estimate is None:
                 return True  # keep following the last set-point

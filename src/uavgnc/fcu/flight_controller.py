@@ -32,6 +32,7 @@ from uavgnc.core.airframe import GRAVITY_M_S2, AirframeGeometry, airframe_geomet
 from uavgnc.core.clock import hz_to_period_us
 from uavgnc.core.messages import (
     AttitudeSetpoint,
+    BatteryState,
     FlightMode,
     Message,
     MotorCommands,
@@ -171,6 +172,10 @@ class FlightController:
     def handle_setpoint(self, setpoint: TrajectorySetpoint) -> bool:
         """An offboard set-point from the companion; returns whether it was valid."""
         return self.commander.handle_setpoint(setpoint)
+
+    def handle_battery(self, battery: BatteryState) -> None:
+        """The battery state (PX4 battery_status): below ``commander.low_battery_fraction`` the commander lands."""
+        self.commander.handle_battery(battery)
 
     def handle_estimator_input(self, message: Message) -> None:
         """A sensor (or ground-truth) message for the estimator."""

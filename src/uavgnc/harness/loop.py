@@ -5,6 +5,11 @@ flight controller's rate loop (which runs its position loop on a divided rate) r
 writes motor commands; the companion gets the estimate and status and sends commands and set-points;
 ground truth is sampled for logs and metrics. Every exchanged message goes through the ``TopicBus``, so a
 recorder (the MCAP logger of ``uavgnc.io``) sees all of it. The companion never sees ground truth.
+
+The vehicle's battery (``sim.battery``) is drained at the control rate by the delivered rotor thrusts; its
+``BatteryState`` goes on ``Topics.BATTERY`` and to the flight controller (low-battery land failsafe) at
+``battery_rate_hz``. An empty pack cuts the motors (zero commands to the simulator, whatever the flight
+controller asks); the run goes on.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +44,7 @@ from uavgnc.harness.sensing import SensingParams, SensorRig
 from uavgnc.mission.companion import Companion, CompanionInputs
 from uavgnc.sim.actors import WorldActors
 from uavgnc.sim.arena import ArenaSpec
+from uavgnc.sim.battery import Battery, BatteryParams, BatterySummary
 from uavgnc.sim.engine import SimEngine, SimParams
 from uavgnc.sim.sensors.suite import SensorTopics
 from uavgnc.sim.vehicles import VehicleSpec
@@ -60,6 +66,7 @@ class Topics:
     TRAJECTORY_SETPOINT = "/fmu/in/trajectory_setpoint"
     VISUAL_ODOMETRY = "/fmu/in/vehicle_visual_odometry"
     COMMAND = "/fmu/in/vehicle_command"
+    BATTERY = "/fmu/out/battery_status"  # sensor_msgs/BatteryState
     TF = "/tf"
 
 
@@ -76,10 +83,12 @@ class LoopParams:
     companion_rate_hz: float = unit("Hz", 50.0, "companion-computer step")
     truth_rate_hz: float = unit("Hz", 50.0, "ground-truth sampling for logs and metrics")
     stop_after_finish_s: float = unit("s", 1.0, "keep simulating this long after the companion finishes")
+    battery_rate_hz: float = unit("Hz", 10.0, "BatteryState publication to the bus and the flight controller")
 
     def __post_init__(self) -> None:
         check_positive("LoopParams", duration_s=self.duration_s, control_rate_hz=self.control_rate_hz,
-                       companion_rate_hz=self.companion_rate_hz, truth_rate_hz=self.truth_rate_hz)
+                       companion_rate_hz=self.companion_rate_hz, truth_rate_hz=self.truth_rate_hz,
+                       battery_rate_hz=self.battery_rate_hz)
 
 
 @dataclass
@@ -94,6 +103,8 @@ class Trace:
     reference_yaw: list[float] = field(default_factory=list)
     mode: list[str] = field(default_factory=list)
     estimate: list[Array] = field(default_factory=list)  # the stack's position estimate in map (NaN: none)
+    battery_percentage: list[float] = field(default_factory=list)  # remaining charge 0…1
+    battery_voltage_v: list[float] = field(default_factory=list)  # loaded pack voltage [V]
 
     def arrays(self) -> dict[str, Array]:
         """The trace as numpy arrays (``t_s`` (n,), ``position`` (n, 3), ...)."""
@@ -105,6 +116,8 @@ class Trace:
             "reference": np.asarray(self.reference).reshape(-1, 3),
             "reference_yaw": np.asarray(self.reference_yaw),
             "estimate": np.asarray(self.estimate).reshape(-1, 3),
+            "battery_percentage": np.asarray(self.battery_percentage, dtype=float),
+            "battery_voltage_v": np.asarray(self.battery_voltage_v, dtype=float),
         }
 
 
@@ -122,6 +135,7 @@ class RunResult:
     resting_on_gear: bool
     manoeuvre_start_s: float | None
     topic_counts: dict[str, int]
+    battery: BatterySummary | None = None  # what the run did to the pack (energy, final charge, empty time)
 
     @property
     def real_time_factor(self) -> float:
@@ -150,6 +164,8 @@ class ClosedLoop:
         vo_via_companion: the VO goes to the companion only, and EKF2 fuses what the companion sends back in
             ``CompanionOutputs.vision`` (published on ``Topics.VISUAL_ODOMETRY``), as on the LDC 2022 drone where
             the companion compensates the VO height before EKF2 (§4.4.2). The companion must subscribe to the VO.
+        battery: the pack (``sim.battery.BatteryParams``, e.g. ``battery_params_for(name, initial_soc=0.2)``);
+            None: the vehicle's pack of the thesis tables, full.
     """
 
     def __init__(
@@ -168,6 +184,7 @@ class ClosedLoop:
         estimator: str = "ground-truth",
         ekf2_height_source: str | None = None,
         vo_via_companion: bool = False,
+        battery: BatteryParams | None = None,
     ) -> None:
         if estimator not in ESTIMATORS:
             raise ValueError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
@@ -192,6 +209,10 @@ class ClosedLoop:
             else GroundTruthEstimator()
         self._feed_truth = isinstance(self.estimator, GroundTruthEstimator)
         self.fcu = FlightController(params, self.estimator)
+        self.battery = Battery.for_vehicle(vehicle, battery)
+        self._fcu_dt_s = us_to_seconds(hz_to_period_us(self.loop.control_rate_hz))
+        self._motors_off = np.zeros(vehicle.n_rotors)
+        self._battery_empty_us: int | None = None
         self.companion = companion
         self.bus = TopicBus()
         for r in recorders:
@@ -213,7 +234,7 @@ class ClosedLoop:
         self._finished_at_us: int | None = None
         self._stop = False
         step_us = seconds_to_us(self.sim.params.timestep_s)
-        for name in ("control_rate_hz", "companion_rate_hz", "truth_rate_hz"):
+        for name in ("control_rate_hz", "companion_rate_hz", "truth_rate_hz", "battery_rate_hz"):
             period_us = hz_to_period_us(getattr(self.loop, name))
             if period_us % step_us:
                 raise ValueError(f"LoopParams.{name}: a period of {period_us} µs is not a whole number of "
@@ -222,6 +243,7 @@ class ClosedLoop:
         self.scheduler.add("fcu", self.loop.control_rate_hz, self._fcu_step)
         self.scheduler.add("companion", self.loop.companion_rate_hz, self._companion_step)
         self.scheduler.add("truth", self.loop.truth_rate_hz, self._truth_step)
+        self.scheduler.add("battery", self.loop.battery_rate_hz, self._battery_step)
         if self.actors is not None:
             self.scheduler.add("actors", self.loop.control_rate_hz, self.actors.update)
         if self.sensors is not None:
@@ -239,7 +261,14 @@ class ClosedLoop:
         if self._feed_truth:
             self.fcu.handle_estimator_input(self.sim.ground_truth(t_us))
         motors = self.fcu.update(t_us)
-        self.sim.set_motor_commands(motors.control)
+        battery = self.battery
+        battery.update(self._fcu_dt_s, self.sim.rotor_thrusts_n())  # the thrusts delivered over the period
+        if battery.empty:
+            if self._battery_empty_us is None:
+                self._battery_empty_us = t_us
+            self.sim.set_motor_commands(self._motors_off)  # the ESCs cut the motors
+        else:
+            self.sim.set_motor_commands(motors.control)
         bus = self.bus
         bus.publish(Topics.MOTORS, motors)
         # The attitude set-point changes at the position-loop rate: publish each one once.
@@ -268,6 +297,8 @@ class ClosedLoop:
         for command in out.commands:
             self.bus.publish(Topics.COMMAND, command)
             self.fcu.handle_command(command)
+        for topic, message in out.messages:
+            self.bus.publish(topic, message)
         for vision in out.vision:
             self.bus.publish(Topics.VISUAL_ODOMETRY, vision)
             self.fcu.handle_estimator_input(vision)
@@ -279,6 +310,11 @@ class ClosedLoop:
         self._last_setpoint = out.setpoint
         if self.companion.finished and self._finished_at_us is None:
             self._finished_at_us = t_us
+
+    def _battery_step(self, t_us: int) -> None:
+        state = self.battery.state(t_us)
+        self.bus.publish(Topics.BATTERY, state)
+        self.fcu.handle_battery(state)
 
     def _sensor_step(self, t_us: int) -> int:
         assert self.sensors is not None
@@ -299,6 +335,8 @@ class ClosedLoop:
         tr.reference.append(to_map.apply(sp.position) if sp is not None else np.full(3, np.nan))
         tr.reference_yaw.append(wrap_angle(sp.yaw + yaw_of_quat(to_map.rotation)) if sp is not None else math.nan)
         tr.mode.append(self.fcu.status.mode.value)
+        tr.battery_percentage.append(self.battery.percentage)
+        tr.battery_voltage_v.append(self.battery.voltage_v)
         estimate = self.fcu.estimate
         tr.estimate.append(to_map.apply(estimate.position) if estimate is not None else np.full(3, np.nan))
 
@@ -364,4 +402,10 @@ class ClosedLoop:
             resting_on_gear=self.sim.resting_on_gear(),
             manoeuvre_start_s=us_to_seconds(self._manoeuvre_start_us) if self._manoeuvre_start_us else None,
             topic_counts=dict(self.bus.counts),
+            battery=self._battery_summary(),
         )
+
+    def _battery_summary(self) -> BatterySummary:
+        """The pack's summary with the empty time on the run clock (first control step that saw it empty)."""
+        empty_s = us_to_seconds(self._battery_empty_us) if self._battery_empty_us is not None else None
+        return replace(self.battery.summary(), empty_time_s=empty_s)

@@ -11,6 +11,7 @@ import numpy as np
 
 from uavgnc.core.frames import flu_to_frd
 from uavgnc.core.messages import (
+    BatteryState,
     CameraInfo,
     CompressedImage,
     FluidPressure,
@@ -80,6 +81,34 @@ def _sensor_optical_flow(m: OpticalFlow) -> RosDict:
         "mode": 0,
     }
 
+# sensor_msgs/BatteryState constants
+POWER_SUPPLY_STATUS_DISCHARGING, POWER_SUPPLY_STATUS_NOT_CHARGING = 2, 3
+POWER_SUPPLY_HEALTH_GOOD, POWER_SUPPLY_HEALTH_DEAD = 1, 3
+POWER_SUPPLY_TECHNOLOGY_LIPO = 3
+
+def _battery_state(m: BatteryState) -> RosDict:
+    # current: ROS counts it negative when discharging; the cells of the model share the voltage equally
+    # (temperatures unknown: NaN per cell); power_w has no field (lossy)
+    n = int(m.n_cells)
+    return {
+        "header": header(m.t_us, m.frame_id),
+        "voltage": float(m.voltage_v),
+        "temperature": float(m.temperature_c),
+        "current": -float(m.current_a),
+        "charge": float(m.charge_ah),
+        "capacity": float(m.capacity_ah),
+        "design_capacity": float(m.capacity_ah),
+        "percentage": float(m.percentage),
+        "power_supply_status": POWER_SUPPLY_STATUS_DISCHARGING if m.current_a > 0 else POWER_SUPPLY_STATUS_NOT_CHARGING,
+        "power_supply_health": POWER_SUPPLY_HEALTH_DEAD if m.empty else POWER_SUPPLY_HEALTH_GOOD,
+        "power_supply_technology": POWER_SUPPLY_TECHNOLOGY_LIPO,
+        "present": True,
+        "cell_voltage": [float(m.voltage_v) / n] * n if n > 0 else [],
+        "cell_temperature": [math.nan] * n,
+        "location": "",
+        "serial_number": "",
+    }
+
 _IMAGE_DTYPES = {"rgb8": (np.uint8, 3), "mono8": (np.uint8, 1), "32FC1": (np.float32, 1)}
 
 def _image(m: Image) -> RosDict:
@@ -122,4 +151,5 @@ SENSOR_CONVERTERS: dict[type, tuple[str, Callable[[Any], RosDict]]] = {
     CameraInfo: ("sensor_msgs/msg/CameraInfo", _camera_info),
     PointCloud: ("sensor_msgs/msg/PointCloud2", _point_cloud),
     CompressedImage: ("sensor_msgs/msg/CompressedImage", _compressed_image),
+    BatteryState: ("sensor_msgs/msg/BatteryState", _battery_state),
 }
