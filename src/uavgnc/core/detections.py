@@ -167,3 +167,38 @@ def diagonal_intersection(corners: ArrayLike) -> Array:
         return c.mean(axis=0)
     s, _ = np.linalg.solve(A, c[1] - c[0])
     return c[0] + s * d1
+
+
+@dataclass(frozen=True, eq=False)
+class TextReading(Message):
+    """A string read from one image: the LDC 2021 intruder's reward label (thesis §4.3, ``core.reward_label``).
+
+    ``text`` holds the characters read in reading order; ``confidence`` (one per character, in [0, 1]) is the
+    reader's belief that the character is right (``perception.reward_reading``: template-match score and
+    margin; ``sim.label_view``: one minus the modelled misread probability). ``min_digit_height_px`` is the
+    smallest character height in the image [px]; ``marker_id`` the id of the robot's marker the label was
+    found next to (−1: unknown); ``corners`` (4 × 2) [px] the label's quadrilateral (tl, tr, br, bl as read
+    upright; NaN: unknown). A low-confidence reading is retaken (``confident``).
+    """
+
+    ROS_TYPE: ClassVar[str] = "uavgnc_msgs/msg/TextReading"
+    t_us: int
+    text: str
+    confidence: Array
+    min_digit_height_px: float = math.nan
+    marker_id: int = -1
+    frame_id: str = "camera_optical"
+    corners: Array = field(default_factory=lambda: np.full((4, 2), math.nan))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "confidence", _ro(self.confidence, (len(self.text),)))
+        object.__setattr__(self, "corners", _ro(self.corners, (4, 2)))
+
+    @property
+    def min_confidence(self) -> float:
+        """Smallest per-character confidence (0 for an empty reading)."""
+        return float(self.confidence.min()) if len(self.text) else 0.0
+
+    def confident(self, threshold: float = 0.5, length: int = 10) -> bool:
+        """Whether every one of ``length`` characters was read with a confidence of at least ``threshold``."""
+        return len(self.text) == length and self.min_confidence >= threshold

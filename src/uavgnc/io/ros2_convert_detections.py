@@ -9,7 +9,14 @@ from typing import Any
 
 import numpy as np
 
-from uavgnc.core.detections import MarkerDetection, PoleDetection, PoseWithCovariance, QrDetection, TapeSquareDetection
+from uavgnc.core.detections import (
+    MarkerDetection,
+    PoleDetection,
+    PoseWithCovariance,
+    QrDetection,
+    TapeSquareDetection,
+    TextReading,
+)
 from uavgnc.io.ros2_fields import RosDict, covariance, header, quat_xyzw, xyz
 
 
@@ -60,6 +67,13 @@ def _tape_square_detection(m: TapeSquareDetection) -> RosDict:
         "count": int(m.count),
     }
 
+def _text_reading(m: TextReading) -> RosDict:
+    return {
+        "header": header(m.t_us, m.frame_id), "text": m.text, "confidence": [float(c) for c in m.confidence],
+        "min_digit_height": float(m.min_digit_height_px), "marker_id": int(m.marker_id),
+        "corners": _corners(m.corners),
+    }
+
 
 #: detection message class → (ROS 2 datatype, converter)
 DETECTION_CONVERTERS: dict[type, tuple[str, Callable[[Any], RosDict]]] = {
@@ -67,4 +81,5 @@ DETECTION_CONVERTERS: dict[type, tuple[str, Callable[[Any], RosDict]]] = {
     QrDetection: ("uavgnc_msgs/msg/QrDetection", _qr_detection),
     PoleDetection: ("uavgnc_msgs/msg/PoleDetection", _pole_detection),
     TapeSquareDetection: ("uavgnc_msgs/msg/TapeSquareDetection", _tape_square_detection),
+    TextReading: ("uavgnc_msgs/msg/TextReading", _text_reading),
 }

@@ -18,6 +18,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from uavgnc.core.reward_label import DIGITS, REWARD_LABEL, RewardLabelSpec
+
 Rgb = tuple[float, float, float]
 Image8 = NDArray[np.uint8]
 
@@ -83,10 +85,14 @@ def marker_texture(marker: str, marker_size_m: float, plate_size_m: tuple[float,
         margin_modules: white quiet zone drawn around the marker [modules] (a printed sheet); QR codes
             keep at least the 2 modules OpenCV's encoder draws.
         dictionary: ArUco dictionary name.
-        label: optional text (e.g. a robot's 10-digit reward string) printed in black under the marker.
+        label: optional reward string printed in black under the marker in the font and layout of
+            ``core.reward_label.REWARD_LABEL`` (4 cm digits, two rows of five), for a plate of that spec's
+            ``plate_size_m``; the texture then has at least the spec's ``texels_per_m``.
     """
     img, modules, quiet = _symbol(marker, dictionary)
     px_per_m = modules * _MODULE_PX / marker_size_m
+    if label:
+        px_per_m = max(px_per_m, REWARD_LABEL.texels_per_m)
     w, h = (round(s * px_per_m) for s in plate_size_m)
     scale = min(1.0, _MAX_TEXTURE_PX / max(w, h))
     px_per_m *= scale
@@ -108,21 +114,53 @@ def marker_texture(marker: str, marker_size_m: float, plate_size_m: tuple[float,
     mx, my = round(cx - side / 2), round(cy - side / 2)
     plate[my:my + side, mx:mx + side] = sym[..., None]
     if label:
-        _put_label(plate, label, top=round(cy + side / 2 + margin))
+        put_reward_label(plate, label, px_per_m, marker_size_m)
     return plate
 
 
-def _put_label(plate: Image8, text: str, top: int) -> None:
-    """Black text centred in the strip of ``plate`` below row ``top``, as large as fits."""
+def label_thickness(stroke_px: float, spec: RewardLabelSpec = REWARD_LABEL) -> int:
+    """``cv2.putText`` thickness of the label font: the spec's (a weight in OpenCV ≥ 5, whose regular sans
+    has the spec's stroke), or the stroke width in pixels for OpenCV 4's Hershey strokes."""
+    return spec.thickness if int(cv2.__version__.split(".")[0]) >= 5 else max(1, round(stroke_px))
+
+
+def _glyph(ch: str, height_px: float, spec: RewardLabelSpec) -> tuple[Image8, float, int]:
+    """(white canvas with ``ch`` drawn black, ink centre column, ink bottom row) at ink height ``height_px``:
+    the font scale makes the tallest digit's ink (grey < 128) ``height_px`` tall."""
+    font, thick = getattr(cv2, spec.font_face), label_thickness(spec.stroke_px(height_px), spec)
+    scale = height_px / _ink_height_per_scale(spec.font_face, thick)
+    n = int(3 * height_px) + 8
+    canvas = np.full((n, n), 255, dtype=np.uint8)
+    cv2.putText(canvas, ch, (n // 3, 2 * n // 3), font, scale, 0, thick, cv2.LINE_AA)
+    rows, cols = np.flatnonzero((canvas < 128).any(axis=1)), np.flatnonzero((canvas < 128).any(axis=0))
+    return canvas, (cols[0] + cols[-1] + 1) / 2.0, int(rows[-1]) + 1
+
+
+@functools.lru_cache(maxsize=8)
+def _ink_height_per_scale(font_face: str, thickness: int) -> float:
+    """Ink height [px] of the tallest digit per unit font scale, measured at scale 8."""
+    img = np.full((400, 2000), 255, dtype=np.uint8)
+    cv2.putText(img, DIGITS, (50, 300), getattr(cv2, font_face), 8.0, 0, thickness, cv2.LINE_AA)
+    rows = np.flatnonzero((img < 128).any(axis=1))
+    return (rows[-1] - rows[0] + 1) / 8.0
+
+
+def put_reward_label(plate: Image8, text: str, px_per_m: float, marker_size_m: float,
+                     spec: RewardLabelSpec = REWARD_LABEL) -> None:
+    """Draw ``text`` black on ``plate`` (a texture of ``px_per_m`` texels per metre, row 0 at the plate's +y
+    edge) in the cells of ``spec.digit_boxes_m``: each glyph's ink centred across its cell, its bottom on
+    the cell's bottom edge, the tallest digits ``spec.digit_height_m`` tall."""
     h, w = plate.shape[:2]
-    strip = h - top
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    (tw, th), _ = cv2.getTextSize(text, font, 1.0, 2)
-    scale = min(0.9 * w / tw, 0.7 * strip / th)
-    thick = max(1, round(2 * scale))
-    (tw, th), _ = cv2.getTextSize(text, font, scale, thick)
-    org = (int((w - tw) / 2), int(top + (strip + th) / 2))
-    cv2.putText(plate, text, org, font, scale, (0, 0, 0), thick, cv2.LINE_AA)
+    boxes = spec.digit_boxes_m(marker_size_m, len(text))
+    for ch, box in zip(text, boxes, strict=True):
+        canvas, ink_cx, ink_bottom = _glyph(ch, spec.digit_height_m * px_per_m, spec)
+        col = w / 2.0 + float(box[:, 0].mean()) * px_per_m
+        row = h / 2.0 - float(box[2, 1]) * px_per_m
+        c0, r0 = round(col - ink_cx), round(row - ink_bottom)
+        n = canvas.shape[0]
+        ys, xs = slice(max(0, r0), min(h, r0 + n)), slice(max(0, c0), min(w, c0 + n))
+        sub = canvas[ys.start - r0: ys.stop - r0, xs.start - c0: xs.stop - c0]
+        plate[ys, xs] = np.minimum(plate[ys, xs], sub[..., None])
 
 
 def plain_texture(rgb: Rgb, px: int = 8) -> Image8:
