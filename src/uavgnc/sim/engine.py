@@ -17,6 +17,7 @@ frame; ``ground_truth`` returns both in the body frame (nav_msgs/Odometry).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -35,7 +36,32 @@ Array = NDArray[np.float64]
 _OTHER, _FLOOR, _OBSTACLE, _NET, _POLE, _PAD, _VEHICLE = range(7)
 _CLASS_OF_PREFIX = {"obstacle": _OBSTACLE, "net": _NET, "pole": _POLE, "pad": _PAD}
 
-__all__ = ["SimEngine", "SimParams"]
+__all__ = ["GearContacts", "SimEngine", "SimParams"]
+
+
+@dataclass(frozen=True)
+class GearContacts:
+    """Where the landing gear touches the world, in ``map`` (ground truth, for the referee only).
+
+    Attributes:
+        points_m: (k, 3) MuJoCo contact points of gear legs touching something [m] (a foot on a flat
+            surface gives one, at the bottom of its end sphere).
+        legs: (k,) leg index of each point (``uav:gear<i>``; FR, FL, RL, RR as ``LandingGear.legs``).
+        touching: (k,) name of the geom each point touches (``floor``, ``obstacle:b4``, ...).
+        other_parts: (vehicle geom, touched geom) of every contact of a non-gear part (body, motor, rotor).
+        feet_m: (n_legs, 3) lowest point of each foot (foot centre − radius along the world z) [m],
+            touching or not.
+    """
+
+    points_m: Array
+    legs: tuple[int, ...]
+    touching: tuple[str, ...]
+    other_parts: tuple[tuple[str, str], ...]
+    feet_m: Array
+
+    @property
+    def legs_in_contact(self) -> frozenset[int]:
+        return frozenset(self.legs)
 
 
 class SimEngine:
@@ -243,6 +269,28 @@ class SimEngine:
         w = self.data.qvel[self._qvel][3:]
         return (len(legs) >= min(3, int(self._is_gear.sum())) and self.speed_m_s < self.params.rest_speed_m_s
                 and float(np.linalg.norm(w)) < self.params.rest_rate_rad_s)
+
+    def foot_points_m(self) -> Array:
+        """(n_legs, 3) lowest point of each foot in ``map`` [m]: ``p + R f_B − r ẑ`` with ``f_B`` the foot
+        centre of ``VehicleSpec.layout()`` and ``r`` the leg radius."""
+        feet_b = np.array([foot for _, foot in self.vehicle.layout().legs])
+        R = quat_to_rotmat(self._quat)
+        feet = self._position + feet_b @ R.T
+        feet[:, 2] -= self.vehicle.gear.radius_m
+        return feet
+
+    def gear_contacts(self) -> GearContacts:
+        """The gear's current contact points with what each touches, the other parts' contacts and the feet."""
+        points, legs, touching, others = [], [], [], []
+        for vg, og, k in self._vehicle_contacts():
+            if self._is_gear[vg]:
+                points.append(np.array(self.data.contact.pos[k]))
+                legs.append(int(self._names[vg].removeprefix(f"{VEHICLE_PREFIX}:gear")))
+                touching.append(self._names[og])
+            else:
+                others.append((self._names[vg], self._names[og]))
+        pts = np.array(points).reshape(-1, 3)
+        return GearContacts(pts, tuple(legs), tuple(touching), tuple(others), self.foot_points_m())
 
     # --- outputs --------------------------------------------------------------------------------------
     @property
