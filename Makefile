@@ -23,7 +23,7 @@ $(STAMP): requirements.lock pyproject.toml
 	touch $(STAMP)
 
 run: setup
-	$(BIN)/uavgnc sim localization --arena ldc2021 --duration 120
+	$(BIN)/uavgnc mission ldc2021 --seed 0
 
 test: setup
 	$(BIN)/python -m pytest -n 2 -q

@@ -16,9 +16,11 @@ from uavgnc.core.detections import (
     PoseWithCovariance,
     QrDetection,
     TapeSquareDetection,
+    TextReading,
 )
 from uavgnc.core.messages import (
     AttitudeSetpoint,
+    BatteryState,
     CameraInfo,
     CommandKind,
     CompressedImage,
@@ -40,6 +42,7 @@ from uavgnc.core.messages import (
     VehicleCommand,
     VehicleStatus,
 )
+from uavgnc.core.mission_messages import MissionState, PtzCommand, TargetSighting
 from uavgnc.io.mcap_log import McapLogger, read_mcap
 from uavgnc.io.ros2_convert import CONVERTERS
 
@@ -80,6 +83,11 @@ SAMPLES = {
     "/detections/qr": QrDetection(T_US, "gate 3", [[0, 0], [10, 0], [10, 10], [0, 10]]),
     "/detections/pole": PoleDetection(T_US, "red", 0.1, -0.05, 4.2, [0.4, 0.2, 4.2], (10, 20, 5, 40), 180),
     "/detections/tape": TapeSquareDetection(T_US, [320.0, 240.0], [[300, 220], [340, 220], [340, 260], [300, 260]]),
+    "/down/reward": TextReading(T_US, "5273918406", np.full(10, 0.9), 14.5, 23, "down_optical_frame"),
+    "/ground_station/sightings": TargetSighting(T_US, 23, [1.0, -2.0, 0.09], 0.01 * np.eye(3)),
+    "/ground_station/ptz_command": PtzCommand(T_US, 2.5, 0.3, 4.0),
+    "/mission/state": MissionState(T_US, "tracking", "probabilistic_exploration", "intruder 23 seen"),
+    "/fmu/out/battery_status": BatteryState(T_US, 15.2, 42.5, 12.0, 16.0, 0.75, power_w=646.0, n_cells=4),
 }
 
 

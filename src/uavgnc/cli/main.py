@@ -17,6 +17,7 @@ from uavgnc.cli.analysis_commands import register as register_analysis
 from uavgnc.cli.detect import register as register_detect
 from uavgnc.cli.ekf import register as register_ekf
 from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.mission import register as register_mission
 from uavgnc.cli.output import finite_metrics, report
 from uavgnc.cli.plan import register as register_plan
 from uavgnc.cli.progress import run_with_progress
@@ -134,6 +135,7 @@ register_analysis(app)
 register_detect(app)
 register_ekf(app)
 register_plan(app)
+register_mission(app)
 
 
 def main() -> None:

@@ -24,7 +24,8 @@ Schema (every number is a default a file can change; unknown keys are errors)::
     wall_markers: [{name, box, face, marker, marker_size_m, offset_m, z_m}]
     carrier: {trajectory, center_m, radius_m, omega_rad_s, phase_rad, line_start_xy, line_end_xy, speed_m_s,
               yaw_rad, marker, marker_size_m}                 # or null (sim.content.CarrierSpec)
-    ptz: {position_m, hfov_rad, vfov_rad, max_zoom, pan_rad, tilt_rad, resolution, rate_hz, mount_radius_m}
+    ptz: {position_m, hfov_rad, vfov_rad, max_zoom, pan_rad, tilt_rad, resolution, rate_hz, mount_radius_m,
+          pan_home_rad, pan_range_rad, tilt_min_rad, tilt_max_rad, latency_s}
                                                               # or null (sim.content.PtzSpec)
     aruco_dictionary: DICT_4X4_50 # OpenCV dictionary of every ArUco marker
 

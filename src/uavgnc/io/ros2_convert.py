@@ -23,6 +23,9 @@ converters are in ``ros2_convert_sensors`` and ``ros2_convert_detections``, the 
 - ``Image`` (rgb8, mono8, 32FC1 little-endian), ``CameraInfo`` (R = I, P = [K | 0], no binning or ROI) and
   ``PointCloud`` (unordered PointCloud2 with float32 x, y, z fields) carry their data as raw bytes;
   ``CompressedImage`` its encoded file bytes with ``format`` as given ("jpeg", "png").
+- ``BatteryState``: ``current`` negated (ROS: negative when discharging), ``design_capacity`` = ``capacity``,
+  ``cell_voltage`` the pack voltage shared equally by ``n_cells``, ``cell_temperature`` NaN, chemistry LIPO,
+  health DEAD when ``empty`` else GOOD, status DISCHARGING while current flows; ``power_w`` is not logged.
 - Detections (``uavgnc_msgs/*Detection``): 4 × 2 corners → ``corners`` flattened row-major
   (x0, y0, x1, y1, ...); a ``PoseWithCovariance`` → ``has_pose = true`` and ``geometry_msgs/PoseWithCovariance``
   with the 6 × 6 covariance row-major, as given (NaN entries = not estimated). No pose (``pose is None``) →
@@ -60,6 +63,7 @@ from uavgnc.core.messages import (
     VehicleStatus,
 )
 from uavgnc.io.ros2_convert_detections import DETECTION_CONVERTERS
+from uavgnc.io.ros2_convert_mission import MISSION_CONVERTERS
 from uavgnc.io.ros2_convert_sensors import SENSOR_CONVERTERS
 from uavgnc.io.ros2_fields import RosDict, covariance, header, quat_xyzw, stamp, xyz
 
@@ -252,6 +256,7 @@ CONVERTERS: dict[type, tuple[str, Callable[[Any], RosDict]]] = {
     ContactEvent: ("uavgnc_msgs/msg/ContactEvent", _contact_event),
     **SENSOR_CONVERTERS,
     **DETECTION_CONVERTERS,
+    **MISSION_CONVERTERS,
 }
 
 

@@ -13,10 +13,11 @@ type's definition. Field names and types are those of the public definitions:
 - ``sensor_msgs/Imu``, ``FluidPressure``, ``MagneticField``, ``Range``, ``Image``, ``CameraInfo``,
   ``PointCloud2``: ros2/common_interfaces (``Range`` with the ``variance`` field of current ROS 2 releases);
 - ``px4_msgs/SensorOpticalFlow``: PX4-Autopilot ``msg/SensorOpticalFlow.msg``;
+- ``sensor_msgs/BatteryState``: ros2/common_interfaces (all constants kept, first comment shortened);
 - ``sensor_msgs/CompressedImage``: ros2/common_interfaces (comments shortened);
 - ``uavgnc_msgs/VehicleStatus`` and ``uavgnc_msgs/ContactEvent``: our own, where no standard type fits;
-- ``uavgnc_msgs/MarkerDetection``, ``QrDetection``, ``PoleDetection``, ``TapeSquareDetection``: our own, for
-  the detections of ``uavgnc.core.detections`` (nested types are standard ``geometry_msgs``).
+- ``uavgnc_msgs/MarkerDetection``, ``QrDetection``, ``PoleDetection``, ``TapeSquareDetection``, ``TextReading``:
+  our own, for the detections of ``uavgnc.core.detections`` (nested types are standard ``geometry_msgs``).
 """
 
 from __future__ import annotations
@@ -247,6 +248,57 @@ float32 max_range       # maximum range value [m]
 float32 range           # range data [m]
 float32 variance        # variance of the range sensor; 0 is interpreted as variance unknown
 """,
+    "sensor_msgs/BatteryState": """\
+# Constants are chosen to match the enums in the linux kernel (include/linux/power_supply.h, 3.7).
+
+# Power supply status constants
+uint8 POWER_SUPPLY_STATUS_UNKNOWN = 0
+uint8 POWER_SUPPLY_STATUS_CHARGING = 1
+uint8 POWER_SUPPLY_STATUS_DISCHARGING = 2
+uint8 POWER_SUPPLY_STATUS_NOT_CHARGING = 3
+uint8 POWER_SUPPLY_STATUS_FULL = 4
+
+# Power supply health constants
+uint8 POWER_SUPPLY_HEALTH_UNKNOWN = 0
+uint8 POWER_SUPPLY_HEALTH_GOOD = 1
+uint8 POWER_SUPPLY_HEALTH_OVERHEAT = 2
+uint8 POWER_SUPPLY_HEALTH_DEAD = 3
+uint8 POWER_SUPPLY_HEALTH_OVERVOLTAGE = 4
+uint8 POWER_SUPPLY_HEALTH_UNSPEC_FAILURE = 5
+uint8 POWER_SUPPLY_HEALTH_COLD = 6
+uint8 POWER_SUPPLY_HEALTH_WATCHDOG_TIMER_EXPIRE = 7
+uint8 POWER_SUPPLY_HEALTH_SAFETY_TIMER_EXPIRE = 8
+
+# Power supply technology (chemistry) constants
+uint8 POWER_SUPPLY_TECHNOLOGY_UNKNOWN = 0
+uint8 POWER_SUPPLY_TECHNOLOGY_NIMH = 1
+uint8 POWER_SUPPLY_TECHNOLOGY_LION = 2
+uint8 POWER_SUPPLY_TECHNOLOGY_LIPO = 3
+uint8 POWER_SUPPLY_TECHNOLOGY_LIFE = 4
+uint8 POWER_SUPPLY_TECHNOLOGY_NICD = 5
+uint8 POWER_SUPPLY_TECHNOLOGY_LIMN = 6
+uint8 POWER_SUPPLY_TECHNOLOGY_TERNARY = 7
+
+std_msgs/Header  header
+float32 voltage          # Voltage in Volts (Mandatory)
+float32 temperature      # Temperature in Degrees Celsius (If unmeasured NaN)
+float32 current          # Negative when discharging (A)  (If unmeasured NaN)
+float32 charge           # Current charge in Ah  (If unmeasured NaN)
+float32 capacity         # Capacity in Ah (last full capacity)  (If unmeasured NaN)
+float32 design_capacity  # Capacity in Ah (design capacity)  (If unmeasured NaN)
+float32 percentage       # Charge percentage on 0 to 1 range  (If unmeasured NaN)
+uint8   power_supply_status     # The charging status as reported. Values defined above
+uint8   power_supply_health     # The battery health metric. Values defined above
+uint8   power_supply_technology # The battery chemistry. Values defined above
+bool    present          # True if the battery is present
+
+float32[] cell_voltage   # An array of individual cell voltages for each cell in the pack
+                         # If individual voltages unknown but number of cells known set each to NaN
+float32[] cell_temperature # An array of individual cell temperatures for each cell in the pack
+                           # If individual temperatures unknown but number of cells known set each to NaN
+string location          # The location into which the battery is inserted. (slot number or plug)
+string serial_number     # The best approximation of the battery serial number
+""",
     "px4_msgs/SensorOpticalFlow": """\
 uint64 timestamp               # time since system start (microseconds)
 uint64 timestamp_sample
@@ -383,6 +435,28 @@ string other  # name of the touched geom
 bool crash    # true for obstacles and nets
 float64 speed  # [m/s] speed at contact
 """,
+    "uavgnc_msgs/TargetSighting": """\
+# A marker seen by a team camera, in map (header.frame_id); header.stamp is the capture time.
+std_msgs/Header header
+int32 id
+string source                 # the camera (ptz, ...)
+geometry_msgs/Point position  # [m] marker centre in map
+float64[9] covariance         # [m^2] row-major 3 x 3
+""",
+    "uavgnc_msgs/PtzCommand": """\
+# Where the ground station points the PTZ camera.
+std_msgs/Header header
+float64 pan   # [rad] ENU azimuth of the optical axis
+float64 tilt  # [rad] below the horizontal
+float64 zoom  # zoom factor
+""",
+    "uavgnc_msgs/MissionState": """\
+# A transition of the mission state machine.
+std_msgs/Header header
+string state
+string previous
+string reason
+""",
     "uavgnc_msgs/MarkerDetection": """\
 # A fiducial marker (ArUco or AprilTag) seen in one image; frame_id is the camera optical frame.
 std_msgs/Header header
@@ -423,6 +497,15 @@ geometry_msgs/Point point  # [m] pole axis point at the blob centroid row, in th
 int32[4] bbox      # [px] x, y, width, height of the blob
 int32 area         # [px] blob area
 bool full_height   # the whole pole is in the image and its height gave the distance
+""",
+    "uavgnc_msgs/TextReading": """\
+# A string read from one image (the LDC 2021 reward label); frame_id is the camera optical frame.
+std_msgs/Header header
+string text
+float64[] confidence        # per character, in [0, 1]
+float64 min_digit_height    # [px] smallest character height in the image (NaN: unknown)
+int32 marker_id             # the robot marker the label was found next to (-1: unknown)
+float64[8] corners          # [px] label quadrilateral tl tr br bl: x0 y0 x1 y1 x2 y2 x3 y3 (NaN: unknown)
 """,
     "uavgnc_msgs/TapeSquareDetection": """\
 # The nearest white-tape floor square; frame_id is the camera optical frame.

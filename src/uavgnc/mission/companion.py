@@ -39,12 +39,14 @@ class CompanionOutputs:
     controller's frame), the TF edges it estimates (e.g. ``map → odom`` from a localization filter), and the
     external-vision odometry it feeds the flight controller's estimator (``vision``: the VO it pre-processed,
     e.g. height-compensated by the altimeter-bias KF of §4.4.2; only when the harness routes VO through the
-    companion)."""
+    companion). ``messages`` are ``(topic, message)`` pairs the companion publishes for the team's other nodes
+    and the log (mission state transitions, the picture sent to the ground station, ...)."""
 
     commands: tuple[VehicleCommand, ...] = ()
     setpoint: TrajectorySetpoint | None = None
     transforms: tuple[TransformStamped, ...] = ()
     vision: tuple[Odometry, ...] = ()
+    messages: tuple[tuple[str, Any], ...] = ()
 
 
 class Companion(Protocol):

@@ -314,7 +314,7 @@ class MapFrameFlight:
                                     _to_odom(sp.acceleration, R_MO),
                                     sp.yaw if psi == 0.0 or not math.isfinite(sp.yaw) else wrap_angle(sp.yaw - psi),
                                     sp.yaw_rate)
-        return CompanionOutputs(out.commands, sp, (*out.transforms, edge), out.vision)
+        return CompanionOutputs(out.commands, sp, (*out.transforms, edge), out.vision, out.messages)
 
     def _fuse(self, now_us: int, messages: Sequence[tuple[str, object]]) -> None:
         for topic, message in messages:

@@ -240,16 +240,25 @@ class WaypointTour:
         res = self.params.resolution_m
         return math.ceil(self.params.clearance_sigmas * sigma / res - 1e-9) * res
 
+    def leg_path(self, here: Sequence[float], goal_xy: Sequence[float], altitude_m: float,
+                 odom: Odometry | None = None) -> np.ndarray:
+        """The 3-D waypoints ``(n, 3)`` [m] of a leg from ``here`` (x, y, z) to ``goal_xy`` at ``altitude_m``: climb
+        in place, the planned path at the higher of the two altitudes, descent over the goal (``PlanningError``
+        when there is no path at that clearance)."""
+        cruise = max(float(here[2]), float(altitude_m))
+        self.occupancy, self._graph, self._search = self._planner(cruise, self._extra_clearance(odom))
+        xy = self.plan_leg(here[:2], goal_xy)
+        return np.vstack([here, [here[0], here[1], cruise], np.column_stack([xy, np.full(len(xy), cruise)]),
+                          [goal_xy[0], goal_xy[1], altitude_m]])
+
     def _start_leg(self, t_us: int, here: np.ndarray, odom: Odometry | None = None) -> None:
         goal = self.goals[self._goal_index % len(self.goals)]
         lap_altitude = self.altitudes[(self._goal_index // len(self.goals)) % len(self.altitudes)]
         altitude = float(goal[2]) if math.isfinite(goal[2]) else lap_altitude
-        cruise = max(float(here[2]), altitude)
         self._yaw = self._turn_yaw(t_us)[0]
         self._turn = (0.0, t_us)
-        self.occupancy, self._graph, self._search = self._planner(cruise, self._extra_clearance(odom))
         try:
-            xy = self.plan_leg(here[:2], goal[:2])
+            path = self.leg_path(here, goal[:2], altitude, odom)
         except PlanningError:
             self.planning_failures += 1
             self._goal_index += 1  # skip an unreachable goal this round: hover where it is, heading kept
@@ -258,9 +267,6 @@ class WaypointTour:
             return
         if math.isfinite(goal[3]):
             self._turn = (wrap_angle(float(goal[3]) - self._yaw), t_us)
-        # climb in place, fly at the cruise altitude, descend over the goal (duplicates are dropped)
-        path = np.vstack([here, [here[0], here[1], cruise], np.column_stack([xy, np.full(len(xy), cruise)]),
-                          [goal[0], goal[1], altitude]])
         self._leg = PathTrajectory(path, self._limits, self._yaw)
         self._leg_start_us = t_us
         self._stage = _Stage.FLYING

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from uavgnc.core.reward_label import REWARD_LABEL, check_reward_string
 from uavgnc.sim.markers import parse_marker
 from uavgnc.sim.spec_checks import RGBA, SpecError, _name, _number, _rgba, _set, _vector
 
@@ -76,6 +77,11 @@ class GroundRobot:
              rgba=_rgba(owner, "rgba", self.rgba))
         if not isinstance(self.label, str):
             raise SpecError(owner, "label", "must be a string", self.label)
+        if self.label:
+            try:
+                check_reward_string(self.label)
+            except ValueError as e:
+                raise SpecError(owner, "label", str(e).split(",")[0], self.label) from None
         if self.marker_size_m > 2 * self.radius_m * 0.8:
             raise SpecError(owner, "marker_size_m", f"must fit on the top (<= {1.6 * self.radius_m:g})",
                             self.marker_size_m)
@@ -93,9 +99,8 @@ class GroundRobot:
 
     @property
     def top_plate_m(self) -> tuple[float, float]:
-        """White top plate (x, y) [m] carrying the marker (and the label strip)."""
-        side = self.marker_size_m * 1.25
-        return (side, side * (1.3 if self.label else 1.0))
+        """White top plate (x, y) [m] carrying the marker (and the label under it, ``core.reward_label``)."""
+        return REWARD_LABEL.plate_size_m(self.marker_size_m, len(self.label))
 
 
 @dataclass(frozen=True)
@@ -188,8 +193,10 @@ class PtzSpec:
     """The fixed pan-tilt-zoom ground camera on a pole (ARENAS.md: at (9.8, −4.8, 2.8), controlled by the
     team's ground station; §4.3–4.4). Camera ``ptz`` on the mocap body ``ptz``, mount geom ``pole:ptz-mount``.
 
-    Its optics are not in the thesis: assumed a typical surveillance PTZ, 60° × 46.8° (square pixels at 4:3)
-    at 1× zoom, up to 10× optical zoom, VGA at 15 Hz.
+    Its optics are not in the thesis; ARENAS.md sets our defaults: pan ±170° (about ``pan_home_rad``), tilt −90°
+    to +10° (here: ``tilt_rad`` from −10° to 90° below the horizontal), zoom 1–10× (horizontal field of view 60°
+    → 6°), 1280 × 720 (square pixels: 60° × 35.98°) at 10 Hz, 0.2 s from image to the companion (0.1 s of
+    capture and processing on the ground station, ``latency_s``, plus the link's 0.1 s).
 
     Attributes:
         position_m: optical centre [m] in ``map``.
@@ -199,17 +206,26 @@ class PtzSpec:
             tilt (below the horizontal) [rad]; default: toward the field centre, 20° down.
         resolution: one of QQVGA, QVGA, VGA, WVGA, HD720. rate_hz: frame rate [Hz].
         mount_radius_m: radius of the mounting pole [m].
+        pan_home_rad, pan_range_rad: the pan reaches ``pan_home_rad ± pan_range_rad`` [rad] (ARENAS.md ±170°
+            about the direction of the field centre).
+        tilt_min_rad, tilt_max_rad: tilt limits below the horizontal [rad] (ARENAS.md: +10° up, 90° down).
+        latency_s: capture to the ground station's detections [s].
     """
 
     position_m: Vec3 = (9.8, -4.8, 2.8)
     hfov_rad: float = math.radians(60.0)
-    vfov_rad: float = 2 * math.atan(0.75 * math.tan(math.radians(30.0)))
+    vfov_rad: float = 2 * math.atan(9 / 16 * math.tan(math.radians(30.0)))
     max_zoom: float = 10.0
     pan_rad: float = math.atan2(4.8, -9.8)
     tilt_rad: float = math.radians(20.0)
-    resolution: str = "VGA"
-    rate_hz: float = 15.0
+    resolution: str = "HD720"
+    rate_hz: float = 10.0
     mount_radius_m: float = 0.03
+    pan_home_rad: float = math.atan2(4.8, -9.8)
+    pan_range_rad: float = math.radians(170.0)
+    tilt_min_rad: float = math.radians(-10.0)
+    tilt_max_rad: float = math.radians(90.0)
+    latency_s: float = 0.1
 
     def __post_init__(self) -> None:
         owner = "ptz"
@@ -220,7 +236,15 @@ class PtzSpec:
                                                                                        self.pan_rad),
              tilt_rad=_number(owner, "tilt_rad", self.tilt_rad), rate_hz=_number(owner, "rate_hz", self.rate_hz,
                                                                                  gt=0.0),
-             mount_radius_m=_number(owner, "mount_radius_m", self.mount_radius_m, gt=0.0))
+             mount_radius_m=_number(owner, "mount_radius_m", self.mount_radius_m, gt=0.0),
+             pan_home_rad=_number(owner, "pan_home_rad", self.pan_home_rad),
+             pan_range_rad=_number(owner, "pan_range_rad", self.pan_range_rad, ge=0.0),
+             tilt_min_rad=_number(owner, "tilt_min_rad", self.tilt_min_rad),
+             tilt_max_rad=_number(owner, "tilt_max_rad", self.tilt_max_rad),
+             latency_s=_number(owner, "latency_s", self.latency_s, ge=0.0))
+        if not -math.pi / 2 <= self.tilt_min_rad <= self.tilt_max_rad <= math.pi / 2:
+            raise SpecError(owner, "tilt_max_rad", "tilt limits must satisfy -pi/2 <= tilt_min_rad <= tilt_max_rad "
+                            "<= pi/2", (self.tilt_min_rad, self.tilt_max_rad))
         if self.hfov_rad >= math.pi or self.vfov_rad >= math.pi:
             raise SpecError(owner, "hfov_rad", "fields of view must be < pi", (self.hfov_rad, self.vfov_rad))
         if self.resolution not in RESOLUTION_NAMES:

@@ -8,6 +8,7 @@ carries the zoomed K.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -19,12 +20,14 @@ from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.sim.camera_specs import PIXEL_PITCH_M, CameraSpec
 from uavgnc.sim.cameras import CameraRenderer
 from uavgnc.sim.content import PtzSpec
+from uavgnc.sim.virtual_view import VirtualView
 from uavgnc.sim.world_content import ptz_camera_spec
 
 
 class PtzCamera:
-    """Pan [rad] (ENU azimuth of the optical axis, 0 = east, + counter-clockwise), tilt [rad] below the
-    horizontal (clipped to [−π/2, π/2]) and zoom factor (clipped to [1, ``spec.max_zoom``]).
+    """Pan [rad] (ENU azimuth of the optical axis, 0 = east, + counter-clockwise; clipped to
+    ``spec.pan_home_rad ± spec.pan_range_rad``), tilt [rad] below the horizontal (clipped to the spec's limits)
+    and zoom factor (clipped to [1, ``spec.max_zoom``]).
 
     Args:
         model, data: a world built with ``spec`` (``ArenaSpec.ptz``).
@@ -47,8 +50,10 @@ class PtzCamera:
         """Turn to ``pan_rad``/``tilt_rad`` and, if given, set the zoom (takes effect at the next render)."""
         if not all(math.isfinite(v) for v in (pan_rad, tilt_rad, 1.0 if zoom is None else zoom)):
             raise ValueError(f"PTZ set-points must be finite, got {pan_rad!r}, {tilt_rad!r}, {zoom!r}")
-        self.pan_rad = math.remainder(pan_rad, 2 * math.pi)
-        self.tilt_rad = min(max(tilt_rad, -math.pi / 2), math.pi / 2)
+        s = self.spec
+        off = math.remainder(pan_rad - s.pan_home_rad, 2 * math.pi)
+        self.pan_rad = math.remainder(s.pan_home_rad + min(max(off, -s.pan_range_rad), s.pan_range_rad), 2 * math.pi)
+        self.tilt_rad = min(max(tilt_rad, s.tilt_min_rad), s.tilt_max_rad)
         self.data.mocap_quat[self._mocap] = rotmat_to_quat(mount_rotation(self.pan_rad, self.tilt_rad))
         if zoom is not None:
             self.zoom = min(max(float(zoom), 1.0), self.spec.max_zoom)
@@ -72,3 +77,19 @@ class PtzCamera:
     @property
     def position_m(self) -> NDArray[np.float64]:
         return np.array(self.spec.position_m)
+
+
+class PtzVirtualView(VirtualView):
+    """The PTZ as a camera of the geometric fast mode (``sim.virtual_view``) at one zoom: its optics at that
+    zoom, its pose from ``ptz``'s current pan and tilt; ray casts exclude the PTZ body."""
+
+    def __init__(self, ptz: PtzCamera, zoom: float) -> None:
+        s = ptz.spec
+        h = 2 * math.atan(math.tan(s.hfov_rad / 2) / zoom)
+        v = 2 * math.atan(math.tan(s.vfov_rad / 2) / zoom)
+        super().__init__(ptz.model, ptz.data, dataclasses.replace(ptz.camera_spec, hfov_rad=h, vfov_rad=v),
+                         body="ptz", sync_kinematics=False)
+        self.ptz = ptz
+
+    def pose_in_map(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self.ptz.position_m, self.ptz.R_MC

@@ -165,7 +165,8 @@ def _camera_intrinsics(spec_w: int, spec_h: int, K: NDArray[np.float64]) -> dict
 
 def ptz_camera_spec(ptz: PtzSpec) -> CameraSpec:
     """The PTZ optics at zoom 1 as a ``CameraSpec`` (mounting fields unused: it is set by pan and tilt)."""
-    return CameraSpec("ptz", ptz.resolution, ptz.hfov_rad, ptz.vfov_rad, rate_hz=ptz.rate_hz, latency_s=0.1)
+    return CameraSpec("ptz", ptz.resolution, ptz.hfov_rad, ptz.vfov_rad, rate_hz=ptz.rate_hz,
+                      latency_s=ptz.latency_s)
 
 
 def _ptz(wb: ET.Element, ptz: PtzSpec) -> None:

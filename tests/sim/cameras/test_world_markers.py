@@ -72,11 +72,11 @@ def test_ptz_points_at_a_pad_and_zooms():
         wide = cam.render(0)
         ptz.point(ptz.pan_rad, ptz.tilt_rad, zoom=3.0)
         tele = cam.render(1)
-    assert wide.rgb.data.shape == (480, 640, 3) and wide.rgb.data.std() > 5
+    assert wide.rgb.data.shape == (720, 1280, 3) and wide.rgb.data.std() > 5  # ARENAS.md: 1280 × 720
     np.testing.assert_allclose(tele.info.K[0, 0], 3 * wide.info.K[0, 0])
     assert ptz.fov_rad[0] == pytest.approx(2 * math.atan(math.tan(math.radians(30)) / 3))
     a, b = detect_aruco(wide.rgb.data)[9], detect_aruco(tele.rgb.data)[9]
-    assert np.hypot(*(b.mean(axis=0) - [319.5, 239.5])) < 15  # pointed at it
+    assert np.hypot(*(b.mean(axis=0) - [639.5, 359.5])) < 15  # pointed at it
     side = [np.linalg.norm(c[1] - c[0]) + np.linalg.norm(c[2] - c[1]) for c in (a, b)]
     assert side[1] / side[0] == pytest.approx(3.0, rel=0.05)
 

@@ -1,0 +1,142 @@
+"""``uavgnc mission ldc2021``: LDC 2021 rounds (thesis §4.3) flown in the closed loop and scored by the referee.
+
+Each round (seeds S … S+N−1) draws its take-off pad, robot ids, collaborative ids, reward string and robot
+regions (``harness.ldc2021_round``; ``--takeoff-pad``, ``--reward`` and ``--collaborative`` give them
+instead), flies the mission of ``mission.ldc2021`` and writes a run folder (``metrics.json``, ``log.mcap``,
+``report.html``). Several rounds give the contest score (the best three).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.output import report
+from uavgnc.cli.progress import run_with_progress
+from uavgnc.harness.ldc2021_referee import contest_score
+from uavgnc.harness.ldc2021_round import RoundError
+from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams, build_ldc2021_round
+from uavgnc.io.arena_yaml import ArenaFileError, load_arena
+from uavgnc.io.mcap_log import McapLogger
+from uavgnc.io.mission_report import write_round_report
+from uavgnc.io.run_folder import RunFolder
+
+SHEET_KEYS = ("score", "max_achievable", "landings_attempted", "landings_valid", "crashed", "picture_readable",
+              "picture_time_s", "reward_true", "reward_read", "sequence", "battery_used", "duration_s",
+              "loc_rmse_horizontal_m", "real_time_factor")
+
+
+def _world(built: Ldc2021RoundRun) -> dict[str, Any]:
+    a = built.arena
+    return {"size_m": a.size_m, "boxes": [(b.center_xy, b.footprint, b.height) for b in a.boxes],
+            "pads": [(p.name, p.center_xy, p.size) for p in a.pads], "regions": list(built.round.regions)}
+
+
+def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_progress: bool) -> dict[str, Any]:
+    """Fly one round, write its run folder and return its metrics."""
+    try:
+        spec = load_arena(arena)
+        built = build_ldc2021_round(spec, seed, params)
+    except (ArenaFileError, RoundError, ValueError, KeyError) as exc:
+        raise InputError(str(exc)) from None
+    run_dir = RunFolder.create(out, f"ldc2021-{spec.name}-seed{seed}")
+    logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
+    loop = built.run.loop
+    with McapLogger(run_dir.log_mcap) as logger:
+        loop.bus.add_recorder(logger.record)
+        result, _, metrics = run_with_progress(built.fly, f"LDC 2021 · seed {seed}", params.duration_s,
+                                               Console(stderr=True), show_progress)
+    m = built.mission
+    grid = m.search.grid
+    lo = np.asarray(grid.origin_m[:2], float)
+    hi = lo + np.asarray(grid.shape[:2]) * grid.resolution_m
+    ext = (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+    maps = [("P_map at the start", m.P_initial, ext)]
+    if m.P_found is not None:
+        maps.append(("P_map when the intruder was found", m.P_found, ext))
+    write_round_report(run_dir.path / "report.html", metrics, result.trace.arrays(),
+                       [(0.0, "takeoff"), *((t.t_us * 1e-6, t.state) for t in m.transitions)], _world(built),
+                       maps, m.robot_sightings, m.intruder_track)
+    metrics = {"arena": spec.name, "seed": seed, **metrics, "run_dir": str(run_dir.path)}
+    run_dir.write_metrics(metrics)
+    return metrics
+
+
+def _sheet(rounds: list[dict[str, Any]], console: Console) -> None:
+    table = Table(title="LDC 2021 score sheet")
+    for col in ("seed", "score", "max", "landings", "picture [s]", "read", "crashed", "battery", "loc [cm]", "RTF"):
+        table.add_column(col, justify="right")
+    for r in rounds:
+        pic = r.get("picture_time_s")
+        table.add_row(str(r["seed"]), str(r["score"]), str(r["max_achievable"]),
+                      f"{r['landings_valid']}/{r['landings_attempted']}", "-" if pic is None else f"{pic:.0f}",
+                      str(r.get("reward_read") or "-"), str(r["crashed"]), f"{100 * r['battery_used']:.0f} %",
+                      f"{100 * (r.get('loc_rmse_horizontal_m') or math.nan):.1f}", f"{r['real_time_factor']:.1f}")
+    console.print(table)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``uavgnc mission ...`` to the command line."""
+    mission_app = typer.Typer(no_args_is_help=True, help="Contest missions flown in the closed loop.")
+    app.add_typer(mission_app, name="mission")
+
+    @mission_app.command("ldc2021")
+    def ldc2021(
+        arena: Annotated[str, typer.Option(help="built-in arena name or a YAML arena file")] = "ldc2021",
+        rounds: Annotated[int, typer.Option(help="rounds to fly (seeds S ... S+N-1); the best three count")] = 1,
+        seed: Annotated[int, typer.Option(help="seed of the first round")] = 0,
+        perception: Annotated[str, typer.Option(help="fast | rendered")] = "fast",
+        duration: Annotated[float, typer.Option(help="longest simulated round [s] (rules: 1800)")] = 1800.0,
+        takeoff_pad: Annotated[str | None, typer.Option(help="take-off pad name [default: drawn]")] = None,
+        reward: Annotated[str | None, typer.Option(help="the reward string, one digit per pad [drawn]")] = None,
+        collaborative: Annotated[str | None, typer.Option(help="the two collaborative ids, e.g. 21,24 [drawn]")]
+        = None,
+        out: Annotated[Path, typer.Option(help="folder that receives the run folders")] = Path("runs"),
+        as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
+    ) -> None:
+        """Fly LDC 2021 rounds: exploration, tracking, reward reading, sequence and vision landings."""
+        if rounds < 1:
+            raise fail(f"--rounds must be at least 1, got {rounds}")
+        if seed < 0:
+            raise fail(f"--seed must be a non-negative integer, got {seed}")
+        if perception not in ("fast", "rendered"):
+            raise fail(f"--perception must be 'fast' or 'rendered', got {perception!r}")
+        if not (math.isfinite(duration) and duration > 0):
+            raise fail(f"--duration must be a positive number of seconds, got {duration}")
+        collab = None
+        if collaborative is not None:
+            try:
+                collab = tuple(int(v) for v in collaborative.split(","))
+            except ValueError:
+                raise fail(f"--collaborative must be two integer ids like 21,24, got {collaborative!r}") from None
+        if out.exists() and not out.is_dir():
+            raise fail(f"--out {str(out)!r} is a file, not a folder")
+        params = Ldc2021RunParams(duration_s=duration, perception=perception, takeoff_pad=takeoff_pad,
+                                  reward=reward, collaborative_ids=collab)  # type: ignore[arg-type]
+        results = []
+        for k in range(rounds):
+            try:
+                results.append(fly_round(arena, seed + k, params, out, not as_json))
+            except InputError as exc:
+                raise fail(str(exc)) from None
+        total = contest_score([r["score"] for r in results]) if len(results) > 1 else results[0]["score"]
+        best_max = sum(sorted((r["max_achievable"] for r in results), reverse=True)[:3])
+        summary: dict[str, Any] = {"rounds": len(results), "contest_score": total,
+                                   "contest_max_achievable": best_max,
+                                   **({k: results[0][k] for k in SHEET_KEYS} if len(results) == 1 else {}),
+                                   "round_results": [{k: r[k] for k in ("seed", *SHEET_KEYS, "run_dir")}
+                                                     for r in results]}
+        if as_json:
+            report("uavgnc mission ldc2021", summary, True)
+            return
+        _sheet(results, Console())
+        Console().print(f"contest score {total} (best {min(3, len(results))} rounds); reports: "
+                        + ", ".join(str(Path(r['run_dir']) / 'report.html') for r in results))
