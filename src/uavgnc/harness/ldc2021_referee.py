@@ -343,16 +343,9 @@ class Ldc2021Referee:
 # --- plumbing: watching a closed loop ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ObserverParams:
-    """How the observer samples the run.
-
-    Battery: the loop's pack (``sim.battery``, ``RunResult.battery``) when it simulates one; otherwise this
-    estimate from ideal-rotor momentum theory: electrical power ∝ T^{3/2} per rotor, so the capacity fraction
-    drains at ``(1 / hover_endurance_s) · mean_i (f_i / f_hover)^{3/2}`` (exactly the table's hover endurance
-    at hover, ROG-2: 20 min, Table 2.4; nothing when the motors are off).
-    """
+    """How the observer samples the run (the battery is the loop's pack, ``sim.battery``)."""
 
     hold_s: float = unit("s", 0.5, "disarmed and at rest this long before a touchdown is recorded")
-    hover_endurance_s: float | None = unit("s", None, "None: the vehicle's (VehicleSpec.hover_endurance_s)")
 
 
 @dataclass
@@ -386,13 +379,8 @@ class Ldc2021Observer:
         self.reward_true = reward_true
         self.referee = Ldc2021Referee(rules)
         self.params = params or ObserverParams()
-        vehicle = loop.sim.vehicle
-        self._endurance_s = self.params.hover_endurance_s or vehicle.hover_endurance_s
-        self._hover_n = vehicle.hover_thrust_per_rotor_n
         self.observations: list[LandingObservation] = []
         self.crash: ContactEvent | None = None
-        self.battery_used = 0.0
-        self.battery_empty_s: float | None = None
         self.picture: tuple[float, bool, str | None] | None = None
         self.sequence: tuple[str, ...] | None = None
         self._episode: _Episode | None = _Episode(0.0, recorded=True)  # the start on the pad is no landing
@@ -414,16 +402,15 @@ class Ldc2021Observer:
     @property
     def battery_empty(self) -> bool:
         """The battery is empty: the flight is over (the mission should stop)."""
-        pack = getattr(self.loop, "battery", None)  # the loop's ``sim.battery`` pack, when it simulates one
-        return bool(pack.empty) if pack is not None else self.battery_empty_s is not None
+        return bool(self.loop.battery.empty)
 
-    def _battery(self, result: RunResult | None) -> tuple[float, float | None]:
-        """(capacity fraction used, empty time [s]): the loop's pack model (``RunResult.battery``) when the
-        loop simulates one, else the observer's momentum-theory estimate."""
-        summary = getattr(result, "battery", None)
-        if summary is not None:
-            return float(summary.energy_used_fraction), summary.empty_time_s
-        return self.battery_used, self.battery_empty_s
+    @staticmethod
+    def _battery(result: RunResult | None) -> tuple[float, float | None]:
+        """(capacity fraction used, empty time [s]) of the loop's pack (``RunResult.battery``)."""
+        summary = None if result is None else result.battery
+        if summary is None:
+            return math.nan, None
+        return float(summary.energy_used_fraction), summary.empty_time_s
 
     # --- sampling -------------------------------------------------------------------------------------------
     def _on_contact(self, event: ContactEvent) -> None:
@@ -432,12 +419,6 @@ class Ldc2021Observer:
 
     def _on_truth(self, truth: Odometry) -> None:
         t_s = us_to_seconds(truth.t_us)
-        if self._last_t_s is not None:
-            f = self.loop.sim.rotor_thrusts_n()
-            rate = float(np.mean((np.maximum(f, 0.0) / self._hover_n) ** 1.5)) / self._endurance_s
-            self.battery_used += rate * (t_s - self._last_t_s)
-            if self.battery_used >= 1.0 and self.battery_empty_s is None:
-                self.battery_empty_s = t_s
         self._last_t_s = t_s
         sim = self.loop.sim
         still = (float(np.linalg.norm(truth.linear_velocity_body)) < sim.params.rest_speed_m_s
