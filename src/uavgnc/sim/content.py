@@ -203,11 +203,12 @@ class PtzSpec:
         hfov_rad, vfov_rad: full fields of view at zoom 1 [rad].
         max_zoom: largest zoom factor (the focal length scales with the zoom).
         pan_rad, tilt_rad: initial pan (ENU azimuth of the optical axis, 0 = east, + counter-clockwise) and
-            tilt (below the horizontal) [rad]; default: toward the field centre, 20° down.
+            tilt (below the horizontal) [rad]; default (None): toward the field centre from ``position_m``,
+            20° down.
         resolution: one of QQVGA, QVGA, VGA, WVGA, HD720. rate_hz: frame rate [Hz].
         mount_radius_m: radius of the mounting pole [m].
         pan_home_rad, pan_range_rad: the pan reaches ``pan_home_rad ± pan_range_rad`` [rad] (ARENAS.md ±170°
-            about the direction of the field centre).
+            about the direction of the field centre; None: that direction from ``position_m``).
         tilt_min_rad, tilt_max_rad: tilt limits below the horizontal [rad] (ARENAS.md: +10° up, 90° down).
         latency_s: capture to the ground station's detections [s].
     """
@@ -216,12 +217,12 @@ class PtzSpec:
     hfov_rad: float = math.radians(60.0)
     vfov_rad: float = 2 * math.atan(9 / 16 * math.tan(math.radians(30.0)))
     max_zoom: float = 10.0
-    pan_rad: float = math.atan2(4.8, -9.8)
+    pan_rad: float | None = None
     tilt_rad: float = math.radians(20.0)
     resolution: str = "HD720"
     rate_hz: float = 10.0
     mount_radius_m: float = 0.03
-    pan_home_rad: float = math.atan2(4.8, -9.8)
+    pan_home_rad: float | None = None
     pan_range_rad: float = math.radians(170.0)
     tilt_min_rad: float = math.radians(-10.0)
     tilt_max_rad: float = math.radians(90.0)
@@ -229,7 +230,13 @@ class PtzSpec:
 
     def __post_init__(self) -> None:
         owner = "ptz"
-        _set(self, position_m=_vector(owner, "position_m", self.position_m, 3),
+        _set(self, position_m=_vector(owner, "position_m", self.position_m, 3))
+        toward_centre = math.atan2(-self.position_m[1], -self.position_m[0])
+        if self.pan_rad is None:
+            _set(self, pan_rad=toward_centre)
+        if self.pan_home_rad is None:
+            _set(self, pan_home_rad=toward_centre)
+        _set(self,
              hfov_rad=_number(owner, "hfov_rad", self.hfov_rad, gt=0.0),
              vfov_rad=_number(owner, "vfov_rad", self.vfov_rad, gt=0.0),
              max_zoom=_number(owner, "max_zoom", self.max_zoom, ge=1.0), pan_rad=_number(owner, "pan_rad",
