@@ -29,9 +29,12 @@ import numpy as np
 
 from uavgnc.core.known_map import KnownMap
 from uavgnc.core.messages import Odometry
+from uavgnc.core.params import check_non_negative, check_positive, unit
+from uavgnc.core.rng import component_rng
 from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.guidance.view_planning import ViewCamera, ViewPlan
+from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams, RunResult
 from uavgnc.harness.map_scoring import map_metrics
 from uavgnc.harness.metrics import tracking_rmse
@@ -54,19 +57,88 @@ from uavgnc.sim.markers import parse_marker
 from uavgnc.sim.sensors.suite import SensorTopics, sensor_mounts, vehicle_sensor_config
 from uavgnc.sim.vehicles import vehicle_spec
 
+MAPPING_NET_CLEARANCE_M = 0.6
+"""A mapping flight keeps this far from the nets (the tour's 0.45 m plus the localization's worst error of the
+10-minute flight, 0.25 m, rounded down: views of faces 1.5 m from a net need the middle of the passage)."""
+
+MAPPING_DWELL_S = 1.5
+"""Hover at each view or pad of a mapping flight: three ZED clouds at 2 Hz once position and yaw are reached."""
+
+
+BLACK_WALL_KEEP_OUT = ((-10.0, -5.0, -2.0, -3.0), (-2.0, -5.0, -0.5, -3.7))
+"""Where a mapping flight does not go when the black wall is on: within 2 m of its face and about 1.5 m of its
+east end the VO noise is ×3 and more, within 1 m tracking is lost (``sim.sensors.vo.LDC_BLACK_WALL``, §4.3.7) —
+the teams kept away from it. Pad 4 at (−1.0, −3.5) stays reachable."""
+
+
+
+@dataclass(frozen=True)
+class MappingViewParams:
+    """How a mapping flight of the marker-map localization keeps off the nets and the black wall (§4.3.7)."""
+
+    net_clearance_m: float = unit("m", MAPPING_NET_CLEARANCE_M, "distance kept from the nets")
+    dwell_s: float = unit("s", MAPPING_DWELL_S, "hover at each view or pad")
+    black_wall_keep_out_xy: tuple[tuple[float, float, float, float], ...] = unit(
+        "m", BLACK_WALL_KEEP_OUT, "(x_min, y_min, x_max, y_max) strips not flown when the black wall is on")
+
+    def __post_init__(self) -> None:
+        check_non_negative("MappingViewParams", net_clearance_m=self.net_clearance_m, dwell_s=self.dwell_s)
+
+
+@dataclass(frozen=True)
+class HybridFlightParams:
+    """The LDC 2022 flight (§4.4.2): its clearances and the defaults it derives for Algorithm 4.
+
+    AMCL's error reaches 0.3-0.4 m where the ZED2i sees a single flat wall: the 0.45 m clearance of the tour
+    left ~0.2 m past the propeller tips, and a survey of the field touched box b5 after ~9 minutes; 0.65 m keeps
+    about 4 sigma. The views are at one altitude, and the scan keeps the points within ``scan_half_band_m`` of
+    it (240 s: 6.0 / 6.3 cm for seeds 0 / 1, against 8.5 / 14.8 cm on a serpentine survey).
+    """
+
+    net_clearance_m: float = unit("m", 1.3, "distance kept from the nets (the VO is lost within 1 m of the wall)")
+    clearance_min_m: float = unit("m", 0.65, "obstacle inflation at least this (AMCL's error, see above)")
+    dwell_s: float = unit("s", MAPPING_DWELL_S, "hover at each view or pad")
+    scan_half_band_m: float = unit("m", 0.3, "the scan keeps map heights within ± this of the flight altitude")
+    drift_psd_xy: float = unit("m²/s", 2e-2, "Algorithm 4's b_x, b_y random-walk PSD at VO drift ×1 (× scale²)")
+    height_drift_psd: float = unit("m²/s", 1e-3, "the altimeter-bias KF's VO height PSD at VO drift ×1 (× scale²)")
+
+    def __post_init__(self) -> None:
+        check_non_negative("HybridFlightParams", net_clearance_m=self.net_clearance_m,
+                           clearance_min_m=self.clearance_min_m, dwell_s=self.dwell_s)
+        check_positive("HybridFlightParams", scan_half_band_m=self.scan_half_band_m,
+                       drift_psd_xy=self.drift_psd_xy, height_drift_psd=self.height_drift_psd)
+
 
 @dataclass(frozen=True)
 class LocalizationRunParams:
-    """What a localization flight flies and fuses."""
+    """What a localization flight flies and fuses (the defaults are the flights of issue 7).
+
+    Seeds: ``seed`` is the scenario's base seed; each component draws its own stream keyed by its name
+    (``core.rng.component_rng``: the loop's ``actors`` and ``sensors``, the hybrid localization's ``amcl``).
+    """
 
     vehicle: str = "rog2"
-    duration_s: float = 600.0
-    seed: int = 0
+    duration_s: float = unit("s", 600.0, "simulated flight")
+    seed: int = unit("", 0, "scenario base seed")
     tour: TourParams = field(default_factory=TourParams)
     localizer: MarkerLocalizerParams = field(default_factory=lambda: MarkerLocalizerParams(estimate_yaw=True))
-    black_wall: bool | None = None  # the VO zone of the south-net black wall; None: the arena's (ldc2021 has it)
-    vo_drift_scale: float = 1.0  # ×K and × yaw drift of the ZED model (Fig. 4.21: "deliberately high noise")
-    mapping: bool = False  # build the OctoMap from geometric ZED clouds at the localized pose (and fly the views)
+    black_wall: bool | None = unit("", None, "the VO zone of the south-net black wall; None: the arena's")
+    vo_drift_scale: float = unit("", 1.0, "×K and × yaw drift of the ZED model (Fig. 4.21: deliberately high)")
+    mapping: bool = unit("", False, "build the OctoMap from geometric ZED clouds at the localized pose (and fly "
+                         "the views)")
+    detectors: tuple[str, ...] | None = unit("", None, "fast-mode detectors; None: those of the localization")
+    point_cloud_rate_hz: float = unit("Hz", 2.0, "geometric ZED clouds of a mapping (or hybrid) flight")
+    estimator: str = unit("", "ekf2", "the flight controller's estimator (harness.estimation.ESTIMATORS)")
+    ekf2_height_source: str | None = unit("", "ev", "EKF2's height: vision (§4.3.7 kept the altimeter out)")
+    mapping_views: MappingViewParams = field(default_factory=MappingViewParams)
+    hybrid: HybridFlightParams = field(default_factory=HybridFlightParams)
+
+    def __post_init__(self) -> None:
+        check_positive("LocalizationRunParams", duration_s=self.duration_s,
+                       point_cloud_rate_hz=self.point_cloud_rate_hz)
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f"LocalizationRunParams.estimator: unknown estimator {self.estimator!r}; choose one "
+                             f"of {', '.join(ESTIMATORS)}")
 
 
 @dataclass
@@ -110,23 +182,9 @@ def camera_extrinsics(vehicle: str) -> dict[str, Transform]:
             for c in vehicle_cameras(vehicle)}
 
 
-MAPPING_NET_CLEARANCE_M = 0.6
-"""A mapping flight keeps this far from the nets (the tour's 0.45 m plus the localization's worst error of the
-10-minute flight, 0.25 m, rounded down: views of faces 1.5 m from a net need the middle of the passage)."""
-
-MAPPING_DWELL_S = 1.5
-"""Hover at each view or pad of a mapping flight: three ZED clouds at 2 Hz once position and yaw are reached."""
-
-
-BLACK_WALL_KEEP_OUT = ((-10.0, -5.0, -2.0, -3.0), (-2.0, -5.0, -0.5, -3.7))
-"""Where a mapping flight does not go when the black wall is on: within 2 m of its face and about 1.5 m of its
-east end the VO noise is ×3 and more, within 1 m tracking is lost (``sim.sensors.vo.LDC_BLACK_WALL``, §4.3.7) —
-the teams kept away from it. Pad 4 at (−1.0, −3.5) stays reachable."""
-
-
 def _tour_params(p: LocalizationRunParams, black_wall: bool, **changes: object) -> TourParams:
     """The run's tour parameters; a mapping flight keeps off the black wall."""
-    mapping = {"keep_out_xy": p.tour.keep_out_xy + (BLACK_WALL_KEEP_OUT if black_wall else ())} \
+    mapping = {"keep_out_xy": p.tour.keep_out_xy + (p.mapping_views.black_wall_keep_out_xy if black_wall else ())} \
         if p.mapping else {}
     return dataclasses.replace(p.tour, **mapping, **changes)
 
@@ -150,13 +208,16 @@ def altimeter_mount(vehicle: str) -> np.ndarray:
 
 def _ekf2_loop(arena: ArenaSpec, p: LocalizationRunParams, companion: Companion, detectors: tuple[str, ...],
                clouds: bool, vo_via_companion: bool = False) -> ClosedLoop:
-    """The closed loop of a localization flight: EKF2 with vision height on the vehicle's sensors, perception in
-    its fast mode (``detectors``), geometric ZED clouds at 2 Hz when ``clouds``, the VO routed through the
-    companion when ``vo_via_companion``."""
-    sensing = SensingParams(cameras=False, point_cloud_rate_hz=2.0 if clouds else 0.0, geometric_depth=clouds,
-                            black_wall=p.black_wall, detectors=detectors, vo_drift_scale=p.vo_drift_scale)
+    """The closed loop of a localization flight: the estimator of ``p`` (EKF2 with vision height) on the
+    vehicle's sensors, perception in its fast mode (``p.detectors``, else the localization's ``detectors``),
+    geometric ZED clouds at ``p.point_cloud_rate_hz`` when ``clouds``, the VO routed through the companion when
+    ``vo_via_companion``."""
+    rate = p.point_cloud_rate_hz if clouds else 0.0
+    sensing = SensingParams(cameras=False, point_cloud_rate_hz=rate, geometric_depth=clouds,
+                            black_wall=p.black_wall, detectors=p.detectors if p.detectors is not None else detectors,
+                            vo_drift_scale=p.vo_drift_scale)
     return ClosedLoop(arena, vehicle_spec(p.vehicle), companion, LoopParams(duration_s=p.duration_s),
-                      sensing=sensing, seed=p.seed, estimator="ekf2", ekf2_height_source="ev",
+                      sensing=sensing, seed=p.seed, estimator=p.estimator, ekf2_height_source=p.ekf2_height_source,
                       vo_via_companion=vo_via_companion)
 
 
@@ -187,8 +248,8 @@ def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParam
     if mission is None and not p.mapping:
         tour = WaypointTour(kmap, tour_goals(kmap, p.tour), _tour_params(p, _black_wall(p, arena)))
     elif mission is None:  # the views that see every known face (guidance.view_planning), and the pads
-        mapping = _tour_params(p, _black_wall(p, arena), net_clearance_m=MAPPING_NET_CLEARANCE_M,
-                               dwell_s=MAPPING_DWELL_S)
+        mapping = _tour_params(p, _black_wall(p, arena), net_clearance_m=p.mapping_views.net_clearance_m,
+                               dwell_s=p.mapping_views.dwell_s)
         tour, views = _view_tour(kmap, p, mapping, ViewTourParams())
     localizer = MarkerLocalizer(p.localizer, kmap.marker_array(), camera_extrinsics(p.vehicle),
                                 kmap.corner_boxes(), initial_bias=resting_origin(arena, p.vehicle),
@@ -268,32 +329,33 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
     if not kmap.markers:
         raise ValueError(f"arena {arena.name!r} has no ArUco pad: the hybrid localization needs one")
     tour, views = None, None
-    if mission is None:  # keep off the nets: the VO is lost within 1 m of the black wall (§4.3.7)
-        # AMCL's error reaches 0.3-0.4 m where the ZED2i sees a single flat wall: the 0.45 m clearance of the
-        # tour left ~0.2 m past the propeller tips, and a survey of the field touched box b5 after ~9 minutes;
-        # 0.65 m keeps about 4 sigma. The views at one altitude (the scan's height band is set for it): facing
-        # the box faces at 1-4 m also gives AMCL walls to see (240 s: 6.0 / 6.3 cm for seeds 0 / 1, against
-        # 8.5 / 14.8 cm on a serpentine survey; views at 1.0/1.5/2.4 m: 9.6 cm over 600 s).
+    if mission is None:  # keep off the nets and the boxes (HybridFlightParams), the views at the tour altitude
+        h = p.hybrid
         tour, views = _view_tour(kmap, p, dataclasses.replace(
-            p.tour, net_clearance_m=1.3, clearance_m=max(p.tour.clearance_m, 0.65), dwell_s=MAPPING_DWELL_S),
-            ViewTourParams(altitudes_m=(p.tour.altitude_m,)))
-    alt = p.tour.altitude_m
-    hp = hybrid_params or HybridLocalizerParams(drift_psd_xy=2e-2 * p.vo_drift_scale**2,
-                                                scan=ScanParams(z_band_m=(alt - 0.3, alt + 0.3)))
+            p.tour, net_clearance_m=h.net_clearance_m, clearance_m=max(p.tour.clearance_m, h.clearance_min_m),
+            dwell_s=h.dwell_s), ViewTourParams(altitudes_m=(p.tour.altitude_m,)))
+    hp = hybrid_params or default_hybrid_params(p)
     start = resting_origin(arena, p.vehicle)
-    seqs = np.random.SeedSequence(p.seed).spawn(3)  # child 2 for AMCL: the loop draws children 0 and 1
     hybrid = HybridLocalizer.from_boxes(hp, kmap.corner_boxes(), (kmap.lower_m[0], kmap.lower_m[1],
                                         kmap.upper_m[0], kmap.upper_m[1]), kmap.marker_array(),
-                                        camera_extrinsics(p.vehicle), np.random.default_rng(seqs[2]),
+                                        camera_extrinsics(p.vehicle), component_rng(p.seed, "amcl"),
                                         initial_bias=start[:2])
     marker_topics = [SensorRig.detections_topic(c.name, "markers") for c in vehicle_cameras(p.vehicle)]
-    height = AltimeterBiasFilter(AltimeterBiasParams(drift_psd=1e-3 * p.vo_drift_scale**2),
+    height = AltimeterBiasFilter(AltimeterBiasParams(drift_psd=p.hybrid.height_drift_psd * p.vo_drift_scale**2),
                                  initial_bias=float(start[2]), altimeter_mount_m=altimeter_mount(p.vehicle))
     flight = MapFrameFlight(mission or tour, HybridSource(hybrid, marker_topics, SensorRig.POINTS_TOPIC),
                             mapping=_mapping(p))
     companion = AltimeterCompensatedVision(flight, height, SensorTopics.VO, SensorTopics.ALTIMETER)
     loop = _ekf2_loop(arena, p, companion, ("markers",), clouds=True, vo_via_companion=True)
     return HybridRun(loop, flight, tour, views=views, hybrid=hybrid, height_filter=height)
+
+
+def default_hybrid_params(p: LocalizationRunParams) -> HybridLocalizerParams:
+    """Algorithm 4's parameters derived from the flight: the drift PSD scaled with the VO's drift, the scan's
+    height band around the tour altitude (``HybridFlightParams``)."""
+    alt, h = p.tour.altitude_m, p.hybrid
+    return HybridLocalizerParams(drift_psd_xy=h.drift_psd_xy * p.vo_drift_scale**2,
+                                 scan=ScanParams(z_band_m=(alt - h.scan_half_band_m, alt + h.scan_half_band_m)))
 
 
 def hybrid_metrics(run: HybridRun, result: RunResult) -> dict[str, float | int]:

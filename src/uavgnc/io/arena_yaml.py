@@ -125,16 +125,17 @@ def _raw(path_or_name: str | os.PathLike[str], relative_to: Path | None, depth: 
     return source, merged
 
 
-def _check_keys(source: str, path: str, data: dict[str, Any], allowed: tuple[str, ...]) -> None:
+def _check_keys(source: str, path: str, data: dict[str, Any], allowed: tuple[str, ...],
+                error: type[ValueError] = ArenaFileError) -> None:
     for key in data:
         if key not in allowed:
             where = f"{path}: " if path else ""
-            raise ArenaFileError(f"{source}: {where}unknown key {key!r}; allowed keys: {', '.join(allowed)}")
+            raise error(f"{source}: {where}unknown key {key!r}; allowed keys: {', '.join(allowed)}")
 
 
-def _mapping(source: str, path: str, value: Any) -> dict[str, Any]:
+def _mapping(source: str, path: str, value: Any, error: type[ValueError] = ArenaFileError) -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise ArenaFileError(f"{source}: {path} must be a mapping, got {value!r}")
+        raise error(f"{source}: {path} must be a mapping, got {value!r}")
     return value
 
 
