@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from uavgnc.core.airframe import GRAVITY_M_S2
-from uavgnc.sim.battery import LIPO_OCV_V, PACKS, Battery, BatteryParams, battery_params_for
+from uavgnc.sim.battery import LIPO_OCV_V, Battery, BatteryParams, battery_params_for
 from uavgnc.sim.vehicles import vehicle_names, vehicle_spec
 
 SOC_GRID = np.linspace(0.0, 1.0, len(LIPO_OCV_V))
@@ -66,7 +66,9 @@ def test_hover_at_takeoff_mass_lasts_the_tables_hover_time(name):
 
 def test_rog2_is_20_minutes_on_a_4s_16ah_pack():
     assert vehicle_spec("rog2").hover_endurance_s == 20 * 60.0
-    assert PACKS["rog2"] == (4, 16.0) and PACKS["antx"] == (3, 0.95) and PACKS["carrier1"] == (6, 8.0)
+    # the packs of Tables 2.4, 2.7, 2.8 (4S 16 000 mAh, 3S 950 mAh, 6S 8000 mAh), now in the vehicle files
+    for name, pack in (("rog2", (4, 16.0)), ("antx", (3, 0.95)), ("carrier1", (6, 8.0))):
+        assert (vehicle_spec(name).battery_cells, vehicle_spec(name).battery_capacity_ah) == pack
     p = battery_params_for("rog2")
     assert p.n_cells == 4 and p.capacity_ah == 16.0
     assert p.r0_cell_ohm == pytest.approx(0.025 / 16.0)

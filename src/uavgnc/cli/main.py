@@ -23,7 +23,8 @@ from uavgnc.cli.plan import register as register_plan
 from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.sim_localization import run_localization
 from uavgnc.cli.sim_trajectory import run_trajectory
-from uavgnc.core.airframe import airframe_names
+from uavgnc.cli.vehicle import register as register_vehicle
+from uavgnc.cli.vehicle import resolve_vehicle
 from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams
 from uavgnc.harness.metrics import flight_metrics, step_response, yaw_follow_error_deg
@@ -32,7 +33,6 @@ from uavgnc.io.arena_yaml import ArenaFileError, load_arena
 from uavgnc.io.mcap_log import McapLogger
 from uavgnc.io.run_folder import RunFolder
 from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
-from uavgnc.sim.vehicles import vehicle_spec
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="uavgnc: guidance, navigation and control for indoor multirotors, in simulation.")
@@ -48,7 +48,8 @@ def sim(
     scenario: Annotated[str, typer.Argument(
         help="hover | step | circle | figure8 | yaw-follow | takeoff-land | localization | trajectory")],
     vehicle: Annotated[str | None, typer.Option(
-        help="rog1 | rog2 | rog3 | antx | carrier1 [default: rog2; localization: the edition's drone]")] = None,
+        help="rog1 | rog2 | rog3 | antx | carrier1 or a vehicle YAML file (uavgnc vehicle show) "
+             "[default: rog2; localization: the edition's drone]")] = None,
     arena: Annotated[str, typer.Option(help="built-in arena name or a YAML arena file")] = "ldc",
     duration: Annotated[float, typer.Option(help="simulated time [s]")] = 30.0,
     seed: Annotated[int, typer.Option(help="scenario seed (sensor noise and moving actors)")] = 0,
@@ -74,8 +75,6 @@ def sim(
             raise fail("the trajectory scenario needs --waypoints 'x,y,z[,yaw];...' (or a CSV file)")
         if not (math.isfinite(duration) and duration > 0):
             raise fail(f"--duration must be a positive number of seconds, got {duration}")
-        if vehicle is not None and vehicle not in airframe_names():
-            raise fail(f"unknown vehicle {vehicle!r}; choose one of {', '.join(airframe_names())}")
         try:
             metrics = run_trajectory(waypoints, vehicle, arena, duration, out, tilt_max, speed, not as_json)
         except InputError as exc:
@@ -96,9 +95,11 @@ def sim(
     except ValueError:
         choices = ", ".join([*(s.value for s in Shape), "localization", "trajectory"])
         raise fail(f"unknown scenario {scenario!r}; choose one of {choices}") from None
-    vehicle = vehicle or "rog2"
-    if vehicle not in airframe_names():
-        raise fail(f"unknown vehicle {vehicle!r}; choose one of {', '.join(airframe_names())}")
+    try:
+        spec = resolve_vehicle(vehicle)
+    except InputError as exc:
+        raise fail(str(exc)) from None
+    vehicle = spec.name
     if estimator not in ESTIMATORS:
         raise fail(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     sensors = sensors or estimator == "ekf2"  # EKF2 flies on the simulated sensors
@@ -115,7 +116,7 @@ def sim(
     console = Console(stderr=True)
     with McapLogger(run_dir.log_mcap) as logger:
         sensing = SensingParams() if sensors else None  # the black wall's VO zone comes with the arena
-        loop = ClosedLoop(arena_spec, vehicle_spec(vehicle), flight, LoopParams(duration_s=duration),
+        loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration),
                           recorders=(logger.record,), sensing=sensing, seed=seed, estimator=estimator)
         result = run_with_progress(loop.run, f"{shape.value} · {vehicle}", duration, console, not as_json)
 
@@ -136,6 +137,7 @@ register_detect(app)
 register_ekf(app)
 register_plan(app)
 register_mission(app)
+register_vehicle(app)
 
 
 def main() -> None:

@@ -16,6 +16,7 @@ from rich.console import Console
 
 from uavgnc.cli.errors import InputError
 from uavgnc.cli.progress import run_with_progress
+from uavgnc.cli.vehicle import resolve_vehicle
 from uavgnc.guidance.flatness import InputLimits, RigidBody
 from uavgnc.guidance.trajectory import TrapezoidLimits
 from uavgnc.harness.loop import ClosedLoop, LoopParams
@@ -25,7 +26,6 @@ from uavgnc.io.mcap_log import McapLogger
 from uavgnc.io.run_folder import RunFolder
 from uavgnc.mission.trajectory_flight import TrajectoryFlight, TrajectoryFlightParams
 from uavgnc.sim.engine import SimEngine, SimParams
-from uavgnc.sim.vehicles import vehicle_spec
 
 
 def parse_waypoints(text: str) -> np.ndarray:
@@ -59,7 +59,7 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
         arena_spec = load_arena(arena)
     except (ArenaFileError, ValueError, KeyError) as exc:
         raise InputError(str(exc).strip("'\"")) from None
-    spec = vehicle_spec(vehicle or "rog2")
+    spec = resolve_vehicle(vehicle)  # a built-in name or a vehicle file (default rog2)
     probe = SimEngine(arena_spec, spec, SimParams())  # the nominal mass and inertia the FCU is given too
     body = RigidBody(probe.mass_kg, tuple(float(j) for j in probe.inertia_diag_kg_m2))
     hover_n = body.mass_kg * body.gravity

@@ -1,7 +1,8 @@
 """Flight battery: rotor thrusts → electric power → LiPo pack with voltage sag → state of charge.
 
 The thesis gives each vehicle's pack (cells in series, capacity) and its hover time at take-off weight
-(Tables 2.1, 2.4, 2.5, 2.7, 2.8; ``PACKS``) but no propulsion efficiency. The model:
+(Tables 2.1, 2.4, 2.5, 2.7, 2.8; the ``battery`` section of each vehicle file, ``VehicleSpec.battery_cells``
+and ``battery_capacity_ah``) but no propulsion efficiency. The model:
 
 **Power** (momentum theory). A rotor of disc area A making thrust T in hover needs the ideal induced power
 T^{3/2} / sqrt(2 ρ A); profile drag, motor and ESC losses divide it by a figure of merit and efficiencies.
@@ -57,7 +58,7 @@ from scipy.optimize import brentq
 
 from uavgnc.core.messages import BatteryState
 from uavgnc.core.params import check_non_negative, check_positive, unit
-from uavgnc.sim.vehicles import VehicleSpec
+from uavgnc.sim.vehicles import VehicleSpec, vehicle_spec
 
 #: Resting (open-circuit) voltage of one LiPo cell [V] at SoC = 0, 0.05, …, 1.0: the LiPo voltage chart
 #: widely used for hobby packs (3.27 V empty, 3.84 V at half charge, 4.20 V full).
@@ -65,15 +66,6 @@ LIPO_OCV_V: tuple[float, ...] = (
     3.27, 3.61, 3.69, 3.71, 3.73, 3.75, 3.77, 3.79, 3.80, 3.82, 3.84,
     3.85, 3.87, 3.91, 3.95, 3.98, 4.02, 4.08, 4.11, 4.15, 4.20,
 )
-
-#: Packs of the thesis tables: vehicle → (LiPo cells in series, capacity [Ah]).
-PACKS: dict[str, tuple[int, float]] = {
-    "rog1": (4, 16.0),  # Table 2.1: 4S LiPo 16 000 mAh
-    "rog2": (4, 16.0),  # Table 2.4
-    "rog3": (4, 16.0),  # Table 2.5
-    "antx": (3, 0.95),  # Table 2.7: 3S LiPo 950 mAh
-    "carrier1": (6, 8.0),  # Table 2.8: 6S LiPo 8000 mAh
-}
 
 _R0_OHM_AH = 0.025  # assumed cell DC resistance × capacity [Ω·Ah]
 
@@ -120,12 +112,12 @@ class BatteryParams:
         return table[i] + (x - i) * (table[i + 1] - table[i])
 
 
-def battery_params_for(vehicle_name: str, **overrides: object) -> BatteryParams:
-    """The pack of a built-in vehicle (``PACKS``), R₀ = 25 mΩ·Ah / Q and R₁ = R₀/2 per cell; keyword
-    arguments override fields (e.g. ``initial_soc=0.2``). Raises ``KeyError`` naming the valid vehicles."""
-    if vehicle_name not in PACKS:
-        raise KeyError(f"no battery pack for vehicle {vehicle_name!r}; known: {', '.join(PACKS)}")
-    n, q = PACKS[vehicle_name]
+def battery_params_for(vehicle: str | VehicleSpec, **overrides: object) -> BatteryParams:
+    """The pack of a vehicle (a ``VehicleSpec`` or a built-in name: its file's ``battery`` cells and capacity),
+    R₀ = 25 mΩ·Ah / Q and R₁ = R₀/2 per cell; keyword arguments override fields (e.g. ``initial_soc=0.2``).
+    Raises ``KeyError`` naming the valid vehicles for an unknown name."""
+    spec = vehicle if isinstance(vehicle, VehicleSpec) else vehicle_spec(vehicle)
+    n, q = spec.battery_cells, spec.battery_capacity_ah
     r0 = _R0_OHM_AH / q
     return replace(BatteryParams(n_cells=n, capacity_ah=q, r0_cell_ohm=r0, r1_cell_ohm=0.5 * r0), **overrides)
 
@@ -305,9 +297,9 @@ class Battery(_Pack):
 
     @classmethod
     def for_vehicle(cls, vehicle: VehicleSpec, params: BatteryParams | None = None) -> Battery:
-        """The battery of a vehicle: its pack (``battery_params_for(vehicle.name)`` unless ``params`` is
+        """The battery of a vehicle: its pack (``battery_params_for(vehicle)`` unless ``params`` is
         given), its rotors, the hover thrust at take-off mass m g / n and the hover time of its table."""
-        pack = params if params is not None else battery_params_for(vehicle.name)
+        pack = params if params is not None else battery_params_for(vehicle)
         return cls(pack, vehicle.n_rotors, vehicle.hover_thrust_per_rotor_n, vehicle.hover_endurance_s)
 
     # --- model ----------------------------------------------------------------------------------------

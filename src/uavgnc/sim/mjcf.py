@@ -159,7 +159,7 @@ def vehicle_body(parent: ET.Element, vehicle: VehicleSpec, params: SimParams, pr
              size=_f(vehicle.top_plate_radius_m, 0.0015), mass=_f(vehicle.top_plate_mass_kg), rgba="0.9 0.9 0.9 1",
              **solid)
     _sub(body, "site", name=f"{site_prefix}imu", pos="0 0 0", size="0.005")
-    add_vehicle_cameras(body, vehicle.name, prefix)
+    add_vehicle_cameras(body, vehicle.sensor_suite, prefix)
     return body
 
 

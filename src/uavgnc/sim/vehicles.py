@@ -1,23 +1,50 @@
-"""Simulated vehicles: airframe geometry (``core.airframe``) plus mass split, landing gear and motor lag.
+"""Simulated vehicles: airframe geometry (``core.airframe``) plus mass split, landing gear, motor lag and pack.
 
 The thesis gives take-off weight (TOW), size, motors, propellers, battery and hover time (Tables 2.1, 2.4,
 2.5, 2.7, 2.8) but no mass distribution, inertia or motor dynamics. Here the TOW is split into a central
 body box (battery, boards, cameras), one mass per motor (motor + propeller + ESC + arm share) and four
-landing-gear legs; MuJoCo computes the inertia from these geoms. Each assumed number has its reason next to
-it. ``VehicleSpec.layout()`` places the parts so that the centre of mass is the body origin, as the rotor
-positions of ``AirframeGeometry`` assume (they are relative to the CoM).
+landing-gear legs; MuJoCo computes the inertia from these geoms. ``VehicleSpec.layout()`` places the parts
+so that the centre of mass is the body origin, as the rotor positions of ``AirframeGeometry`` assume (they
+are relative to the CoM).
+
+Vehicles are data: the five airframes are the shipped files ``uavgnc/data/vehicles/<name>.yaml`` (each
+assumed number with its reason in the file's comments) and ``vehicle_spec(name)`` is a view of them. The
+file ↔ ``VehicleSpec`` schema is here (``vehicle_from_mapping``, ``vehicle_to_mapping``), in the lowest
+layer that needs a vehicle, so that ``sim`` reads its own built-ins; ``io.vehicle_yaml`` loads user files
+through the same schema and labels its errors with the file. Schema (unknown keys are errors)::
+
+    name: rog2                          # key; also the airframe name
+    description: text                   # optional
+    takeoff_mass_kg: 3.03               # TOW [kg]
+    frame_size_m: [0.43, 0.30, 0.20]    # overall size of the thesis table [m] (documentation)
+    hover_endurance_s: 1200.0           # hover time of the table [s] (battery calibration, planning)
+    sensor_suite: rog2                  # optional (default: name): built-in sensors and cameras it carries
+    body: {size_m: [x, y, z]}           # central box [m]
+    motors: {mass_kg, radius_m, height_m, time_constant_s}   # one motor; τ of the thrust lag [s]
+    rotors: {torque_to_thrust_m, max_thrust_n, propeller_diameter_m,
+             positions: [[x, y, z, spin], ...]}  # FLU from the CoM [m], spin +1 = CCW, PX4 motor order
+    gear: {top_xy_m, foot_xy_m, length_z_m, radius_m, mass_per_leg_kg, friction}
+    drag_n_s_m: [cx, cy, cz]            # body-frame linear drag [N·s/m]
+    battery: {cells, capacity_ah, mass_kg}   # LiPo pack (sim.battery)
+    top_plate: {radius_m, mass_kg}      # optional landing plate on top (CARRIER-1)
 """
 
 from __future__ import annotations
 
+import functools
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from importlib import resources
+from typing import Any, ClassVar
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 
-from uavgnc.core.airframe import GRAVITY_M_S2, AirframeGeometry, airframe_geometry, airframe_names
+from uavgnc.core.airframe import GRAVITY_M_S2, AirframeGeometry, Rotor
 from uavgnc.core.params import check_non_negative, check_positive
+from uavgnc.sim.spec_checks import SpecError, _name, _number, _vector
 
 Array = NDArray[np.float64]
 _MIN_GROUND_CLEARANCE_M = 0.005  # the feet must be this far below every other part [m]
@@ -87,8 +114,12 @@ class VehicleSpec:
         motor_time_constant_s: first-order lag τ from commanded to delivered thrust [s].
         linear_drag_n_s_m: (x, y, z) body-frame linear drag coefficients [N·s/m], F = −c ⊙ v_body.
         battery_mass_kg: part of the body mass [kg] (thesis tables; documentation only).
-        hover_endurance_s: flight time at hover [s] (thesis tables; for mission planning).
+        hover_endurance_s: flight time at hover [s] (thesis tables; calibrates ``sim.battery``, planning).
         frame_size_m: overall size (x, y, z) from the thesis tables [m] (documentation only).
+        battery_cells: LiPo cells in series of the pack (thesis tables: 4S, 3S, 6S).
+        battery_capacity_ah: rated capacity of the pack [Ah] (thesis tables).
+        sensor_suite: the built-in vehicle whose sensors and cameras (``sim.sensors.vehicle_sensor_config``,
+            ``sim.camera_specs.vehicle_cameras``) this one carries; the built-ins carry their own.
         top_plate_radius_m: landing plate on top of the body (CARRIER-1, r_t of §5.2), 0 = none [m].
         top_plate_mass_kg: [kg], part of the TOW.
     """
@@ -106,11 +137,17 @@ class VehicleSpec:
     battery_mass_kg: float
     hover_endurance_s: float
     frame_size_m: tuple[float, float, float]
+    battery_cells: int
+    battery_capacity_ah: float
+    sensor_suite: str
     top_plate_radius_m: float = 0.0
     top_plate_mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
         owner = f"VehicleSpec[{self.name}]"
+        if isinstance(self.battery_cells, bool) or not isinstance(self.battery_cells, int) or self.battery_cells < 1:
+            raise SpecError(owner, "battery.cells", "must be an integer >= 1", self.battery_cells)
+        check_positive(owner, battery_capacity_ah=self.battery_capacity_ah)
         check_positive(owner, takeoff_mass_kg=self.takeoff_mass_kg, motor_mass_kg=self.motor_mass_kg,
                        motor_radius_m=self.motor_radius_m, motor_height_m=self.motor_height_m,
                        motor_time_constant_s=self.motor_time_constant_s, hover_endurance_s=self.hover_endurance_s,
@@ -119,16 +156,18 @@ class VehicleSpec:
                            **{f"linear_drag_n_s_m[{i}]": v for i, v in enumerate(self.linear_drag_n_s_m)})
         if self.body_mass_kg <= 0.1 * self.takeoff_mass_kg:
             parts = self.takeoff_mass_kg - self.body_mass_kg
-            raise ValueError(f"{owner}: motors, gear and plate weigh {parts:.3f} kg, "
-                             f"too much of the {self.takeoff_mass_kg} kg take-off mass")
+            raise SpecError(owner, "takeoff_mass_kg", f"must leave more than 10 % to the body (motors, gear and "
+                            f"plate weigh {parts:.3f} kg)", self.takeoff_mass_kg)
         if self.hover_thrust_fraction >= 0.9:
-            raise ValueError(f"{owner}: hover needs {self.hover_thrust_fraction:.0%} of the rotor thrust")
+            raise SpecError(owner, "takeoff_mass_kg", f"needs {self.hover_thrust_fraction:.0%} of the rotors' "
+                            f"{self.geometry.max_total_thrust_n:g} N to hover (at most 90 %)", self.takeoff_mass_kg)
         lay = self.layout()
         others = [lay.body_center[2] - self.body_size_m[2] / 2,
                   *(lay.motor_centers[:, 2] - self.motor_height_m / 2), *(r.z_m for r in self.geometry.rotors)]
         if lay.foot_bottom_z > min(others) - _MIN_GROUND_CLEARANCE_M:
-            raise ValueError(f"{owner}: the feet (z = {lay.foot_bottom_z:.3f} m) must be at least "
-                             f"{_MIN_GROUND_CLEARANCE_M} m below every other part (lowest at {min(others):.3f} m)")
+            raise SpecError(owner, "gear.length_z_m", f"puts the feet (z = {lay.foot_bottom_z:.3f} m) less than "
+                            f"{_MIN_GROUND_CLEARANCE_M} m below every other part (lowest at {min(others):.3f} m)",
+                            self.gear.length_z_m)
 
     @property
     def n_rotors(self) -> int:
@@ -173,55 +212,151 @@ class VehicleSpec:
         return VehicleLayout(shift.copy(), motors, legs, plate, float(foot_bottom))
 
 
+# --- the vehicle file schema (see the module docstring) ---------------------------------------------------------
+
+_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "takeoff_mass_kg", "frame_size_m", "hover_endurance_s", "sensor_suite", "body",
+         "motors", "rotors", "gear", "drag_n_s_m", "battery", "top_plate"),
+    "body": ("size_m",),
+    "motors": ("mass_kg", "radius_m", "height_m", "time_constant_s"),
+    "rotors": ("torque_to_thrust_m", "max_thrust_n", "propeller_diameter_m", "positions"),
+    "gear": ("top_xy_m", "foot_xy_m", "length_z_m", "radius_m", "mass_per_leg_kg", "friction"),
+    "battery": ("cells", "capacity_ah", "mass_kg"),
+    "top_plate": ("radius_m", "mass_kg"),
+}
+_OPTIONAL = {"description", "sensor_suite", "top_plate"}
+_OWNER = "vehicle"
+
+
+def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    """``data[key]`` checked to be a mapping with exactly the schema's keys (path ``key`` in errors)."""
+    value = data[key] if key else data
+    if not isinstance(value, Mapping):
+        raise SpecError(_OWNER, key or "(top level)", "must be a mapping", value)
+    allowed = _KEYS[key]
+    for k in value:
+        if k not in allowed:
+            raise SpecError(_OWNER, f"{key}.{k}" if key else str(k), f"is not a vehicle field (allowed: "
+                            f"{', '.join(allowed)})", value[k])
+    for k in allowed:
+        if k not in value and not (not key and k in _OPTIONAL):
+            raise SpecError(_OWNER, f"{key}.{k}" if key else k, "is required", None)
+    return value
+
+
+def _rotor(i: int, v: Any) -> Rotor:
+    path = f"rotors.positions[{i}]"
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != 4:
+        raise SpecError(_OWNER, path, "must be [x, y, z, spin] ([m] FLU from the CoM, spin +1 CCW or -1 CW)", v)
+    x, y, z = _vector(_OWNER, path, v[:3], 3)
+    if v[3] not in (-1, 1) or isinstance(v[3], bool):
+        raise SpecError(_OWNER, f"{path}[3]", "(the spin) must be +1 (CCW) or -1 (CW)", v[3])
+    return Rotor(x, y, z, int(v[3]))
+
+
+def vehicle_from_mapping(data: Mapping[str, Any]) -> VehicleSpec:
+    """The ``VehicleSpec`` of a vehicle-file mapping (schema: module docstring).
+
+    Raises:
+        SpecError: unknown or missing key, bad value; ``.field`` is the path in the file (``motors.mass_kg``,
+            ``rotors.positions[3]``) and ``.value`` the offending value.
+    """
+    top = _section(data, "")
+    name = _name(_OWNER, top["name"])
+    body, motors, rotors, gear, battery = (_section(top, k) for k in ("body", "motors", "rotors", "gear", "battery"))
+    plate = _section(top, "top_plate") if top.get("top_plate") is not None else {"radius_m": 0.0, "mass_kg": 0.0}
+    suite = top.get("sensor_suite", name)
+    if suite != name and suite not in vehicle_names():
+        raise SpecError(_OWNER, "sensor_suite", f"must name a built-in vehicle ({', '.join(vehicle_names())})", suite)
+    if "description" in top and not isinstance(top["description"], str):
+        raise SpecError(_OWNER, "description", "must be text", top["description"])
+    positions = rotors["positions"]
+    if not isinstance(positions, list) or len(positions) < 4:
+        raise SpecError(_OWNER, "rotors.positions", "must be a list of at least 4 [x, y, z, spin]", positions)
+
+    def pos(section: str, m: Mapping[str, Any], key: str) -> float:
+        return _number(_OWNER, f"{section}.{key}", m[key], gt=0.0)
+
+    cells = battery["cells"]
+    if isinstance(cells, bool) or not isinstance(cells, int) or cells < 1:
+        raise SpecError(_OWNER, "battery.cells", "must be an integer >= 1", cells)
+    geometry = AirframeGeometry(name, tuple(_rotor(i, r) for i, r in enumerate(positions)),
+                                pos("rotors", rotors, "torque_to_thrust_m"), pos("rotors", rotors, "max_thrust_n"),
+                                pos("rotors", rotors, "propeller_diameter_m"))
+    legs = LandingGear(_vector(_OWNER, "gear.top_xy_m", gear["top_xy_m"], 2, ge=0.0),  # type: ignore[arg-type]
+                       _vector(_OWNER, "gear.foot_xy_m", gear["foot_xy_m"], 2, ge=0.0),  # type: ignore[arg-type]
+                       pos("gear", gear, "length_z_m"), pos("gear", gear, "radius_m"),
+                       pos("gear", gear, "mass_per_leg_kg"), pos("gear", gear, "friction"))
+    return VehicleSpec(
+        name=name, geometry=geometry,
+        takeoff_mass_kg=_number(_OWNER, "takeoff_mass_kg", top["takeoff_mass_kg"], gt=0.0),
+        body_size_m=_vector(_OWNER, "body.size_m", body["size_m"], 3, gt=0.0),  # type: ignore[arg-type]
+        motor_mass_kg=pos("motors", motors, "mass_kg"), motor_radius_m=pos("motors", motors, "radius_m"),
+        motor_height_m=pos("motors", motors, "height_m"), gear=legs,
+        motor_time_constant_s=pos("motors", motors, "time_constant_s"),
+        linear_drag_n_s_m=_vector(_OWNER, "drag_n_s_m", top["drag_n_s_m"], 3, ge=0.0),  # type: ignore[arg-type]
+        battery_mass_kg=pos("battery", battery, "mass_kg"),
+        hover_endurance_s=_number(_OWNER, "hover_endurance_s", top["hover_endurance_s"], gt=0.0),
+        frame_size_m=_vector(_OWNER, "frame_size_m", top["frame_size_m"], 3, gt=0.0),  # type: ignore[arg-type]
+        battery_cells=cells, battery_capacity_ah=pos("battery", battery, "capacity_ah"), sensor_suite=suite,
+        top_plate_radius_m=_number(_OWNER, "top_plate.radius_m", plate["radius_m"], ge=0.0),
+        top_plate_mass_kg=_number(_OWNER, "top_plate.mass_kg", plate["mass_kg"], ge=0.0),
+    )
+
+
+def vehicle_to_mapping(spec: VehicleSpec, description: str | None = None) -> dict[str, Any]:
+    """The vehicle-file mapping of ``spec`` (inverse of ``vehicle_from_mapping``; floats kept exactly)."""
+    g, gear = spec.geometry, spec.gear
+    out: dict[str, Any] = {"name": spec.name}
+    if description:
+        out["description"] = description
+    out.update({
+        "takeoff_mass_kg": spec.takeoff_mass_kg,
+        "frame_size_m": list(spec.frame_size_m),
+        "hover_endurance_s": spec.hover_endurance_s,
+        "sensor_suite": spec.sensor_suite,
+        "body": {"size_m": list(spec.body_size_m)},
+        "motors": {"mass_kg": spec.motor_mass_kg, "radius_m": spec.motor_radius_m, "height_m": spec.motor_height_m,
+                   "time_constant_s": spec.motor_time_constant_s},
+        "rotors": {"torque_to_thrust_m": g.torque_to_thrust_m, "max_thrust_n": g.max_thrust_per_rotor_n,
+                   "propeller_diameter_m": g.propeller_diameter_m,
+                   "positions": [[r.x_m, r.y_m, r.z_m, r.spin] for r in g.rotors]},
+        "gear": {"top_xy_m": list(gear.top_xy_m), "foot_xy_m": list(gear.foot_xy_m), "length_z_m": gear.length_z_m,
+                 "radius_m": gear.radius_m, "mass_per_leg_kg": gear.mass_per_leg_kg, "friction": gear.friction},
+        "drag_n_s_m": list(spec.linear_drag_n_s_m),
+        "battery": {"cells": spec.battery_cells, "capacity_ah": spec.battery_capacity_ah,
+                    "mass_kg": spec.battery_mass_kg},
+    })
+    if spec.top_plate_radius_m > 0 or spec.top_plate_mass_kg > 0:
+        out["top_plate"] = {"radius_m": spec.top_plate_radius_m, "mass_kg": spec.top_plate_mass_kg}
+    return out
+
+
+# --- the built-in vehicles: a view of the shipped files ----------------------------------------------------------
+
+def builtin_vehicle_text(name: str) -> str:
+    """The text of the shipped file ``uavgnc/data/vehicles/<name>.yaml``; ``KeyError`` naming the choices."""
+    entry = resources.files("uavgnc") / "data" / "vehicles" / f"{name}.yaml"
+    if not isinstance(name, str) or "/" in name or not entry.is_file():
+        raise KeyError(f"unknown vehicle {name!r}; choose one of {', '.join(vehicle_names())}")
+    return entry.read_text(encoding="utf-8")
+
+
+@functools.cache
 def vehicle_names() -> tuple[str, ...]:
-    """Keys of the built-in vehicles (same as the airframes)."""
-    return airframe_names()
+    """Keys of the built-in vehicles: the shipped files, in the thesis' table order (Tables 2.1–2.8)."""
+    folder = resources.files("uavgnc") / "data" / "vehicles"
+    names = [p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml")]
+    order = ("rog1", "rog2", "rog3", "antx", "carrier1")
+    return tuple(sorted(names, key=lambda n: (order.index(n) if n in order else math.inf, n)))
 
 
-def _drag(mass_kg: float) -> tuple[float, float, float]:
-    # Assumed: rotor (induced) drag dominates at indoor speeds; c ≈ 0.10 s⁻¹ · m horizontally and
-    # 0.15 s⁻¹ · m vertically (order of the blade-flapping drag identified on similar multirotors), so a
-    # 3 kg vehicle feels 0.3 N at 1 m/s (≈ 0.6° of tilt).
-    return (0.10 * mass_kg, 0.10 * mass_kg, 0.15 * mass_kg)
-
-
+@functools.cache
 def vehicle_spec(name: str) -> VehicleSpec:
-    """The built-in vehicle ``name``; raises ``KeyError`` naming the valid choices."""
-    if name == "rog1":
-        # Table 2.1: TOW 3.75 kg, 500 × 500 × 300 mm, 8 × KDE2315XF-965, 9443 props, 4S 16 Ah (1.35 kg), 17 min.
-        # Motor mass 0.085 kg: KDE2315XF-965 ≈ 62 g + 9.4" prop 12 g + arm/ESC share 11 g.
-        # Body box 0.24 × 0.18 × 0.13 m holds battery, Pixhawk 4, TX2 on Orbitty, ZED, TeraRanger Tower.
-        # τ = 0.035 s: 9.4" propellers on 965 KV motors (typical 30–40 ms thrust rise time).
-        # Gear: 4 legs, 40 g each, feet 0.15 m below the body: total height 0.30 m as in Table 2.1.
-        return VehicleSpec("rog1", airframe_geometry("rog1"), 3.75, (0.24, 0.18, 0.13), 0.085, 0.014, 0.03,
-                           LandingGear((0.08, 0.06), (0.16, 0.15), 0.15, 0.008, 0.04), 0.035, _drag(3.75),
-                           1.35, 17 * 60.0, (0.5, 0.5, 0.3))
-    if name in ("rog2", "rog3"):
-        # Tables 2.4 (ROG-2: TOW 3.03 kg) and 2.5 (ROG-3: TOW 3.16 kg): 430 × 300 × 200 mm, 8 × T-Motor F90
-        # KV1300, 7042 props, 4S 16 Ah (1.35 kg), 20 min. Motor mass 0.065 kg: F90 ≈ 45 g + 7" prop 8 g +
-        # arm/ESC share 12 g. Body box 0.22 × 0.14 × 0.10 m. τ = 0.030 s: 7" props on 1300 KV motors
-        # (lighter propellers spin up faster than ROG-1's). Gear: 30 g legs, feet 0.09 m below the body
-        # for the 200 mm height of the tables.
-        tow = 3.03 if name == "rog2" else 3.16
-        return VehicleSpec(name, airframe_geometry(name), tow, (0.22, 0.14, 0.10), 0.065, 0.0125, 0.025,
-                           LandingGear((0.07, 0.05), (0.10, 0.12), 0.09, 0.007, 0.03), 0.030, _drag(tow),
-                           1.35, 20 * 60.0, (0.43, 0.30, 0.20))
-    if name == "antx":
-        # Table 2.7: TOW 0.3 kg, 200 × 200 × 40 mm, 4 × 3" three-blade props, 3S 950 mAh, 6.5 min. The
-        # table's battery weight "1.1 kg" cannot be (it exceeds the TOW; it repeats CARRIER-1's row): we keep
-        # the TOW 0.3 kg and take 0.08 kg, the usual weight of a 3S 950 mAh LiPo.
-        # Motor mass 0.018 kg: 1105-class motor ≈ 12 g + 3" prop 3 g + arm share 3 g. Body box
-        # 0.09 × 0.06 × 0.025 m (Pixhawk Mini, NanoPi NEO Air, camera, battery). τ = 0.020 s: tiny props.
-        # Gear: 4 g legs, feet 12 mm below the body (40 mm height).
-        return VehicleSpec("antx", airframe_geometry("antx"), 0.3, (0.09, 0.06, 0.025), 0.018, 0.007, 0.012,
-                           LandingGear((0.03, 0.02), (0.05, 0.05), 0.012, 0.003, 0.004), 0.020, _drag(0.3),
-                           0.08, 6.5 * 60.0, (0.2, 0.2, 0.04))
-    if name == "carrier1":
-        # Table 2.8: TOW 2.57 kg, 580 × 580 × 140 mm, 8 × T-motor F40 PRO II 1600 KV, 6535 props, 6S 8 Ah
-        # (1.1 kg), 16 min. Motor mass 0.05 kg: F40 PRO II ≈ 31 g + 6.5" prop 6 g + arm share 13 g. Body box
-        # 0.20 × 0.20 × 0.06 m. Top plate: the landing disk r_t = 0.25 m of §5.2, 3 mm carbon ≈ 0.10 kg.
-        # τ = 0.025 s: 6.5" props on 6S. Gear: 30 g legs, feet 50 mm below the body.
-        return VehicleSpec("carrier1", airframe_geometry("carrier1"), 2.57, (0.20, 0.20, 0.06), 0.05, 0.012, 0.022,
-                           LandingGear((0.07, 0.07), (0.12, 0.12), 0.05, 0.008, 0.03), 0.025, _drag(2.57),
-                           1.1, 16 * 60.0, (0.58, 0.58, 0.14), top_plate_radius_m=0.25, top_plate_mass_kg=0.10)
-    raise KeyError(f"unknown vehicle {name!r}; choose one of {', '.join(vehicle_names())}")
+    """The built-in vehicle ``name`` (its shipped file); raises ``KeyError`` naming the valid choices.
+
+    Cached: the shipped files are package data, and the spec is frozen."""
+    spec = vehicle_from_mapping(yaml.safe_load(builtin_vehicle_text(name)))
+    if spec.name != name:
+        raise SpecError(f"uavgnc/data/vehicles/{name}.yaml", "name", f"must be the file's name {name!r}", spec.name)
+    return spec
