@@ -60,3 +60,48 @@ def test_fast_mode_marker_detections_at_the_camera_rate_with_its_latency():
 def test_unknown_detector_kind_is_refused_by_name():
     with pytest.raises(ValueError, match="unknown detector 'tape'"):
         SensingParams(detectors=("markers", "tape"))
+
+
+def _marker_run(perception: str) -> tuple[list, list[tuple[int, int]], set[str]]:
+    got: dict[str, list] = {}
+    sensing = SensingParams(cameras=False, point_cloud_rate_hz=0.0, detectors=("markers",), perception=perception,
+                            rendered_cameras=("down",))
+    loop = ClosedLoop(load_arena("ldc"), vehicle_spec("rog2"), ScriptedFlight(Shape.HOVER), LoopParams(duration_s=2.0),
+                      sensing=sensing, seed=1, recorders=(lambda topic, msg: got.setdefault(topic, []).append(msg),))
+    delivered: list[tuple[int, int]] = []
+    loop.bus.subscribe("/down/markers", lambda m: delivered.append((loop.scheduler.now_us, m.t_us)))
+    loop.run()
+    loop.sensors.close()
+    return got["/down/markers"], delivered, set(got)
+
+
+def test_rendered_mode_runs_the_aruco_detector_on_the_down_camera_frames_like_the_fast_mode():
+    """The same hover over pad 1 with the down camera's markers from rendered OpenMV frames (OpenCV ArUco +
+    IPPE PnP) and from the geometric fast mode: the same message type, topic, frame, rate and 30 ms latency, and
+    the same pose of the marker in the camera within the fast mode's corner-noise spread (measured: at most
+    1.2 mm laterally and 2.8 mm in depth, 1.1-2 s into the climb over the pad, 27 frames each)."""
+    fast, _, _ = _marker_run("fast")
+    rendered, delivered, topics = _marker_run("rendered")
+    assert {m.marker_id for m in rendered} == {1}
+    assert all(m.frame_id == "down_optical_frame" and m.pose is not None and m.dictionary == "DICT_4X4_50"
+               for m in rendered)
+    assert all(now - t == 30_000 for now, t in delivered)
+    assert abs(len(rendered) - len(fast)) <= 2  # both see the marker whole from the same height on
+    by_time = {m.t_us: m for m in fast}
+    pairs = [(by_time[m.t_us], m) for m in rendered if m.t_us in by_time and m.t_us >= 1_000_000]
+    assert len(pairs) >= 25  # 30 Hz over the last second
+    d = np.array([np.asarray(r.pose.position) - np.asarray(f.pose.position) for f, r in pairs])
+    assert np.all(np.abs(d[:, :2]) < 0.003) and np.all(np.abs(d[:, 2]) < 0.01), np.abs(d).max(axis=0)
+    assert "/zed/image/compressed" not in topics  # frames are detected on, not logged
+
+
+def test_rendered_cameras_must_be_the_vehicles():
+    from uavgnc.harness.sensing import SensorRig
+    from uavgnc.sim.engine import SimEngine
+
+    engine = SimEngine(load_arena("ldc"), vehicle_spec("rog2"))
+    with pytest.raises(ValueError, match="rendered_cameras: vehicle 'rog2' has no camera 'belly'"):
+        SensorRig(engine, "rog2", 0, SensingParams(cameras=False, detectors=("markers",), perception="rendered",
+                                                   rendered_cameras=("belly",)))
+    with pytest.raises(ValueError, match="perception must be one of fast, rendered"):
+        SensingParams(perception="photoreal")
