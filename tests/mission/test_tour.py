@@ -124,5 +124,5 @@ def test_the_dwell_waits_for_the_turn_and_a_skipped_view_keeps_the_heading():
     walled = KnownMap(*FIELD, (MapBox((3.0, 0.0), (0.4, 10.0), 3.0),))  # a wall across the field
     tour = WaypointTour(walled, [(4.0, 0.0, 1.5, np.pi / 2)], params)
     tour._start_leg(0, np.array([-4.0, 0.0, 1.5]))
-    assert tour.planning_failures == 1 and tour.stage == "dwelling"
+    assert tour.planning_failures == 1 and tour.phase == "dwelling"
     assert tour._turn_yaw(2_000_000) == (0.0, 0.0)  # no turn toward the view it will not fly

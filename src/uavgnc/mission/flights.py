@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uavgnc.core.clock import us_to_seconds
-from uavgnc.core.messages import CommandKind, TrajectorySetpoint, VehicleCommand
+from uavgnc.core.messages import TrajectorySetpoint
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rotations import yaw_of_quat
-from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
-from uavgnc.mission.launch import Launch
+from uavgnc.mission.companion import CompanionOutputs
+from uavgnc.mission.launch import LaunchedMission, LaunchParams, ProgramInputs
 
 Vec3 = NDArray[np.float64]
 
@@ -118,15 +118,9 @@ def reference(shape: Shape, params: FlightParams, start: Vec3, start_yaw: float,
     raise ValueError(f"unknown shape {shape!r}")
 
 
-class _Stage(enum.Enum):
-    LAUNCHING = "launching"
-    MANOEUVRE = "manoeuvre"
-    LANDING = "landing"
-    DONE = "done"
-
-
-class ScriptedFlight:
-    """Companion program flying one ``Shape`` (see module docstring); implements ``Companion``.
+class ScriptedFlight(LaunchedMission):
+    """Companion program flying one ``Shape`` (see module docstring), launched by ``mission.launch.Launcher``;
+    implements ``Companion``.
 
     ``flight_time_s`` is the length of the manoeuvre (default: until the run ends; take-off-land uses
     ``params.hold_s``); ``manoeuvre_start_us`` is when the first set-point was sent.
@@ -134,54 +128,41 @@ class ScriptedFlight:
 
     def __init__(self, shape: Shape, params: FlightParams | None = None, flight_time_s: float = math.inf) -> None:
         self.shape = shape
-        self.params = params or FlightParams()
+        self.params = p = params or FlightParams()
         self.flight_time_s = flight_time_s
-        self._stage = _Stage.LAUNCHING
-        self._launch = Launch(self.params.altitude_m, self.params.settled_speed_m_s)
-        self._start: Vec3 | None = None
+        super().__init__(LaunchParams(p.altitude_m, p.settled_speed_m_s,
+                                      land_at_end=shape is Shape.TAKEOFF_LAND or p.land_at_end))
+        self._start = np.zeros(3)
         self._start_yaw = 0.0
         self.manoeuvre_start_us: int | None = None
-        self._land_sent = False
+        self._over = False
 
     @property
-    def finished(self) -> bool:
-        return self._stage is _Stage.DONE
+    def done(self) -> bool:
+        return self._over
 
     @property
-    def stage(self) -> str:
-        return self._stage.value
+    def phase(self) -> str:
+        return "done" if self._over else "manoeuvre"
 
     def _manoeuvre_length_s(self) -> float:
         return self.params.hold_s if self.shape is Shape.TAKEOFF_LAND else self.flight_time_s
 
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
-        if status is None or odom is None:
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        odom = inputs.odometry
+        self._start = np.array(odom.position, dtype=float)
+        self._start_yaw = yaw_of_quat(odom.orientation)
+        self.manoeuvre_start_us = inputs.t_us
+        return self._setpoint(inputs.t_us, reference(self.shape, self.params, self._start, self._start_yaw, 0.0))
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        assert self.manoeuvre_start_us is not None
+        tau = us_to_seconds(inputs.t_us - self.manoeuvre_start_us)
+        if self._over or tau > self._manoeuvre_length_s():
+            self._over = True
             return CompanionOutputs()
-        if self._stage is _Stage.LAUNCHING:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            self._start = np.array(odom.position, dtype=float)
-            self._start_yaw = yaw_of_quat(odom.orientation)
-            self.manoeuvre_start_us = t
-            self._stage = _Stage.MANOEUVRE
-            ref = reference(self.shape, self.params, self._start, self._start_yaw, 0.0)
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), self._setpoint(t, ref))
-        if self._stage is _Stage.MANOEUVRE:
-            assert self.manoeuvre_start_us is not None and self._start is not None
-            tau = us_to_seconds(t - self.manoeuvre_start_us)
-            if tau > self._manoeuvre_length_s():
-                if self.shape is Shape.TAKEOFF_LAND or self.params.land_at_end:
-                    self._stage = _Stage.LANDING
-                    return CompanionOutputs((VehicleCommand(t, CommandKind.LAND),))
-                self._stage = _Stage.DONE
-                return CompanionOutputs()
-            ref = reference(self.shape, self.params, self._start, self._start_yaw, tau)
-            return CompanionOutputs(setpoint=self._setpoint(t, ref))
-        if self._stage is _Stage.LANDING and not status.armed:
-            self._stage = _Stage.DONE
-        return CompanionOutputs()
+        ref = reference(self.shape, self.params, self._start, self._start_yaw, tau)
+        return CompanionOutputs(setpoint=self._setpoint(inputs.t_us, ref))
 
     @staticmethod
     def _setpoint(t_us: int, ref: Reference) -> TrajectorySetpoint:

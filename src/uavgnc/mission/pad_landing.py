@@ -403,8 +403,9 @@ class Relaunch:
     ``done`` once hovering settled in HOLD (the next program switches to OFFBOARD, as ``PadLanding`` does).
 
     It first waits ``delay_s`` [s] on the ground disarmed (the judges see the drone at rest on the pad);
-    ``done`` at once if the vehicle is already airborne; ``failed`` if not airborne ``timeout_s`` [s] after the
-    wait (``reason`` carries the commander's last refusal).
+    ``done`` at once if the vehicle is already airborne; ``failed`` when the ``Launch`` fails: not airborne
+    ``timeout_s`` [s] after the wait (``reason`` carries the commander's last refusal), or a flight-controller
+    failsafe.
     """
 
     subscriptions: tuple[str, ...] = ()
@@ -413,7 +414,7 @@ class Relaunch:
                  delay_s: float = 0.0) -> None:
         check_positive("Relaunch", altitude_m=altitude_m, settled_speed_m_s=settled_speed_m_s, timeout_s=timeout_s)
         check_non_negative("Relaunch", delay_s=delay_s)
-        self._launch = Launch(altitude_m, settled_speed_m_s)
+        self._launch = Launch(altitude_m, settled_speed_m_s, timeout_s)
         self.timeout_s = timeout_s
         self.delay_s = delay_s
         self._t0_us: int | None = None
@@ -441,7 +442,6 @@ class Relaunch:
         if commands is None:
             self.done, self.reason = True, "airborne"
             return CompanionOutputs()
-        if waited > self.delay_s + self.timeout_s:
-            self.failed, self.reason = True, f"no take-off within {self.timeout_s:.0f} s: {status.reason}"
-            return CompanionOutputs()
+        if self._launch.failed:
+            self.failed, self.reason = True, self._launch.reason
         return CompanionOutputs(commands)

@@ -24,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavgnc.core.messages import CommandKind, Odometry, Range, TrajectorySetpoint, VehicleCommand
+from uavgnc.core.messages import Odometry, Range, TrajectorySetpoint
 from uavgnc.core.params import check_positive, unit
 from uavgnc.core.rotations import quat_to_rotmat, yaw_of_quat
 from uavgnc.guidance.grids import GridSpec
 from uavgnc.guidance.local_planner import LocalPlanner, LocalPlannerParams, LocalPlanOutput, PlannerStatus
 from uavgnc.guidance.vfh import Vfh, VfhParams
 from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
-from uavgnc.mission.launch import Launch
+from uavgnc.mission.launch import LaunchedMission, LaunchParams, ProgramInputs
 from uavgnc.mission.map_building import MapSlice, SensorMap
 
 #: Topic of the i-th TeraRanger Tower range finder (``sim.sensors.SensorTopics.tower(i)``; frame ``teraranger_<i>``).
@@ -53,31 +53,35 @@ class ReactiveFlightParams:
 
 
 class _Stage(enum.Enum):
-    LAUNCHING = "launching"
     FLYING = "flying"
     ARRIVED = "arrived"
 
 
-class _GoalFlight:
-    """What both reactive flights share: the launch, the stage, and finishing ``hold_after_s`` after arrival."""
+class _GoalFlight(LaunchedMission):
+    """What both reactive flights share: the launch (``mission.launch.Launcher``), the hand-over at a held
+    hover and yaw, the stage, and finishing ``hold_after_s`` after arrival."""
 
     def __init__(self, goal_xy: tuple[float, float], params: ReactiveFlightParams | None, hold_after_s: float) -> None:
         self.goal = np.asarray(goal_xy, float)
         self.params = params or ReactiveFlightParams()
-        self._stage = _Stage.LAUNCHING
-        self._launch = Launch(self.params.altitude_m, self.params.settled_speed_m_s)
+        super().__init__(LaunchParams(self.params.altitude_m, self.params.settled_speed_m_s))
+        self._stage = _Stage.FLYING
         self._yaw = 0.0
         self._t_us = 0
         self.hold_after_s = hold_after_s
         self.reached_at_us: int | None = None
 
     @property
-    def finished(self) -> bool:
+    def done(self) -> bool:
         return self._stage is _Stage.ARRIVED and self._t_us - (self.reached_at_us or 0) > self.hold_after_s * 1e6
 
     @property
-    def stage(self) -> str:
+    def phase(self) -> str:
         return self._stage.value
+
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        self._yaw = yaw_of_quat(inputs.odometry.orientation)
+        return TrajectorySetpoint(inputs.t_us, position=np.asarray(inputs.odometry.position, float), yaw=self._yaw)
 
 
 class VfhFlight(_GoalFlight):
@@ -94,6 +98,7 @@ class VfhFlight(_GoalFlight):
         self.vfh = Vfh(vfh)
         self.subscriptions = tuple(TOWER_TOPIC.format(i) for i in range(self.params.n_beams))
         self._ranges = np.full(self.params.n_beams, np.nan)
+        self._fresh = False  # ranges received at this step
         self.blocked_steps = 0
 
     def _collect(self, inputs: CompanionInputs) -> bool:
@@ -106,24 +111,16 @@ class VfhFlight(_GoalFlight):
                     fresh = True
         return fresh
 
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
-        self._t_us = t
-        fresh = self._collect(inputs)
-        if status is None or odom is None:
-            return CompanionOutputs()
+    def observe(self, inputs: CompanionInputs) -> None:
+        self._t_us = inputs.t_us
+        self._fresh = self._collect(inputs)
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        t, odom = inputs.t_us, inputs.odometry
         pos = np.asarray(odom.position, float)
-        if self._stage is _Stage.LAUNCHING:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            self._yaw = yaw_of_quat(odom.orientation)
-            self._stage = _Stage.FLYING
-            sp = TrajectorySetpoint(t, position=pos, yaw=self._yaw)
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), sp)
         yaw = yaw_of_quat(odom.orientation)
         if self._stage is _Stage.FLYING:
-            if fresh:
+            if self._fresh:
                 self.vfh.integrate((pos[0], pos[1], yaw), self._ranges)
             vel_w = _body_to_world_velocity(odom)
             out = self.vfh.steer(pos[:2], self.goal, vel_w[:2])
@@ -243,24 +240,19 @@ class PlannedFlight(_GoalFlight):
         if replanned:
             self._invalid = None
 
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
-        self._t_us = t
+    def observe(self, inputs: CompanionInputs) -> None:
+        self._t_us = inputs.t_us
         self._map_step(inputs)
-        if status is None or odom is None:
-            return CompanionOutputs()
+
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        self._t0_us = inputs.t_us
+        self._apply_updates(0.0)  # the initial map of map_updates
+        self.planner.set_goal(self.goal)
+        return super().begin(inputs)
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        t, odom = inputs.t_us, inputs.odometry
         pos = np.asarray(odom.position, float)
-        if self._stage is _Stage.LAUNCHING:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            self._yaw = yaw_of_quat(odom.orientation)
-            self._stage = _Stage.FLYING
-            self._t0_us = t
-            self._apply_updates(0.0)  # the initial map of map_updates
-            self.planner.set_goal(self.goal)
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),),
-                                    TrajectorySetpoint(t, position=pos, yaw=self._yaw))
         z = self.params.altitude_m
         if self._stage is _Stage.FLYING:
             tau = (t - self._t0_us) / 1e6

@@ -34,14 +34,14 @@ import numpy as np
 
 from uavgnc.core.clock import us_to_seconds
 from uavgnc.core.known_map import KnownMap
-from uavgnc.core.messages import CommandKind, Odometry, TrajectorySetpoint, VehicleCommand
+from uavgnc.core.messages import Odometry, TrajectorySetpoint
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rotations import wrap_angle, yaw_of_quat
 from uavgnc.guidance.grids import GridSpec, boxes_2d, inflate, with_border
 from uavgnc.guidance.search import GridGraph, GridSearch, PlanningError, prune_collinear, shortcut
 from uavgnc.guidance.trajectory import PathTrajectory, TrapezoidLimits
-from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
-from uavgnc.mission.launch import Launch
+from uavgnc.mission.companion import CompanionOutputs
+from uavgnc.mission.launch import LaunchedMission, LaunchParams, ProgramInputs
 
 
 @dataclass(frozen=True)
@@ -103,15 +103,14 @@ def nearest_neighbour_order(start: Sequence[float], goals: Sequence[Sequence[flo
 
 
 class _Stage(enum.Enum):
-    LAUNCHING = "launching"
     FLYING = "flying"
     DWELLING = "dwelling"
-    LANDING = "landing"
     DONE = "done"
 
 
-class WaypointTour:
-    """Companion program touring ``goals_xy`` [m, map frame] on ``known_map`` (see the module docstring).
+class WaypointTour(LaunchedMission):
+    """Companion program touring ``goals_xy`` [m, map frame] on ``known_map`` (see the module docstring),
+    launched by ``mission.launch.Launcher`` and landed by it at the end of the tour.
 
     Raises ``PlanningError`` at construction if a goal lies inside an inflated obstacle.
     """
@@ -136,8 +135,8 @@ class WaypointTour:
                     raise PlanningError(f"goal {i} at ({g[0]:.2f}, {g[1]:.2f}) m is inside an obstacle or its "
                                         f"{p.clearance_m} m clearance at {alt} m")
         self._limits = TrapezoidLimits(p.v_max_m_s, p.a_max_m_s2, p.a_max_m_s2)
-        self._launch = Launch(p.altitude_m, p.settled_speed_m_s)
-        self._stage = _Stage.LAUNCHING
+        super().__init__(LaunchParams(p.altitude_m, p.settled_speed_m_s, land_at_end=True))
+        self._stage = _Stage.FLYING
         self._leg: PathTrajectory | None = None
         self._leg_start_us = 0
         self._goal_index = 0
@@ -186,11 +185,11 @@ class WaypointTour:
         self._goals = goal_rows(goals)
 
     @property
-    def finished(self) -> bool:
+    def done(self) -> bool:
         return self._stage is _Stage.DONE
 
     @property
-    def stage(self) -> str:
+    def phase(self) -> str:
         return self._stage.value
 
     def plan_leg(self, from_xy: Sequence[float], to_xy: Sequence[float]) -> np.ndarray:
@@ -271,30 +270,21 @@ class WaypointTour:
         self._leg_start_us = t_us
         self._stage = _Stage.FLYING
 
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
-        if status is None or odom is None:
-            return CompanionOutputs()
-        if self._stage is _Stage.LAUNCHING:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            self._yaw = yaw_of_quat(odom.orientation)
-            self._turn = (0.0, t)
-            self._tour_start_us = t
-            here = np.array([odom.position[0], odom.position[1], self.params.altitude_m])
-            self._start_leg(t, here, odom)
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), self._setpoint(t, here))
-        if self._stage is _Stage.LANDING:
-            if not status.armed:
-                self._stage = _Stage.DONE
-            return CompanionOutputs()
-        if self._stage is _Stage.DONE:
-            return CompanionOutputs()
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        t, odom = inputs.t_us, inputs.odometry
+        self._yaw = yaw_of_quat(odom.orientation)
+        self._turn = (0.0, t)
+        self._tour_start_us = t
+        here = np.array([odom.position[0], odom.position[1], self.params.altitude_m])
+        self._start_leg(t, here, odom)
+        return self._setpoint(t, here)
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        t, odom = inputs.t_us, inputs.odometry
         assert self._tour_start_us is not None
-        if us_to_seconds(t - self._tour_start_us) > self.params.flight_time_s:
-            self._stage = _Stage.LANDING
-            return CompanionOutputs((VehicleCommand(t, CommandKind.LAND),))
+        if self._stage is _Stage.DONE or us_to_seconds(t - self._tour_start_us) > self.params.flight_time_s:
+            self._stage = _Stage.DONE  # the launcher lands
+            return CompanionOutputs()
         tau = us_to_seconds(t - self._leg_start_us)
         if self._stage is _Stage.FLYING:
             assert self._leg is not None

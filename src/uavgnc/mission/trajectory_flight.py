@@ -24,14 +24,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavgnc.core.clock import us_to_seconds
-from uavgnc.core.messages import CommandKind, TrajectorySetpoint, VehicleCommand
+from uavgnc.core.messages import TrajectorySetpoint
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rotations import wrap_angle, yaw_of_quat
 from uavgnc.guidance.flatness import FeasibilityReport, InputLimits, RigidBody, check_feasible, scale_to_feasible
 from uavgnc.guidance.minsnap import MinSnapTrajectory, allocate_times, min_snap
 from uavgnc.guidance.trajectory import TrapezoidLimits
-from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
-from uavgnc.mission.launch import Launch
+from uavgnc.mission.companion import CompanionOutputs
+from uavgnc.mission.launch import LaunchedMission, LaunchParams, ProgramInputs
 
 Array = NDArray[np.float64]
 
@@ -108,15 +108,14 @@ class TrajectoryFlightParams:
 
 
 class _Stage(enum.Enum):
-    LAUNCHING = "launching"
     TRACKING = "tracking"
     HOLDING = "holding"
     DONE = "done"
 
 
-class TrajectoryFlight:
-    """Fly a flat-feasible minimum-snap trajectory through ``waypoints`` (see the module docstring);
-    implements ``Companion``.
+class TrajectoryFlight(LaunchedMission):
+    """Fly a flat-feasible minimum-snap trajectory through ``waypoints`` (see the module docstring), launched
+    by ``mission.launch.Launcher``; implements ``Companion``.
 
     Args:
         waypoints: ``(n, 3)`` or ``(n, 4)`` (x, y, z [m], yaw [rad]); the trajectory starts at the hover point
@@ -137,8 +136,8 @@ class TrajectoryFlight:
         self.waypoints = w
         self.body = body
         self.params = params or TrajectoryFlightParams()
-        self._launch = Launch(self.params.altitude_m, self.params.settled_speed_m_s)
-        self._stage = _Stage.LAUNCHING
+        super().__init__(LaunchParams(self.params.altitude_m, self.params.settled_speed_m_s))
+        self._stage = _Stage.TRACKING
         self._yaw = 0.0
         self.plan: FlatPlan | None = None
         self.start_us: int | None = None
@@ -148,11 +147,11 @@ class TrajectoryFlight:
         self._hold_yaw = 0.0
 
     @property
-    def finished(self) -> bool:
+    def done(self) -> bool:
         return self._stage is _Stage.DONE
 
     @property
-    def stage(self) -> str:
+    def phase(self) -> str:
         return self._stage.value
 
     def _make_plan(self, position: Array, yaw: float) -> FlatPlan:
@@ -170,27 +169,24 @@ class TrajectoryFlight:
             return TrajectorySetpoint(t_us, p[:3], v[:3], a[:3], wrap_angle(float(p[3])), float(v[3]))
         return TrajectorySetpoint(t_us, p, v, a, self._yaw, 0.0)
 
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
-        if status is None or odom is None:
-            return CompanionOutputs()
-        if self._stage is _Stage.LAUNCHING:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            pos = np.array(odom.position, dtype=float)
-            self._yaw = yaw_of_quat(odom.orientation)
-            self._hold, self._hold_yaw = pos, self._yaw
-            try:
-                self.plan = self._make_plan(pos, self._yaw)
-            except ValueError as exc:  # infeasible or bad waypoints: hold the hover, say why
-                self.error = str(exc)
-                self._stage = _Stage.HOLDING
-                self.end_us = t
-                return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), self._hold_setpoint(t))
-            self.start_us = t
-            self._stage = _Stage.TRACKING
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), self.setpoint(t))
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        t, odom = inputs.t_us, inputs.odometry
+        pos = np.array(odom.position, dtype=float)
+        self._yaw = yaw_of_quat(odom.orientation)
+        self._hold, self._hold_yaw = pos, self._yaw
+        try:
+            self.plan = self._make_plan(pos, self._yaw)
+        except ValueError as exc:  # infeasible or bad waypoints: hold the hover, say why
+            self.error = str(exc)
+            self._stage = _Stage.HOLDING
+            self.end_us = t
+            return self._hold_setpoint(t)
+        self.start_us = t
+        self._stage = _Stage.TRACKING
+        return self.setpoint(t)
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        t = inputs.t_us
         if self._stage is _Stage.TRACKING:
             assert self.plan is not None and self.start_us is not None
             sp = self.setpoint(t)
