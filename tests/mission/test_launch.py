@@ -217,3 +217,10 @@ def test_relaunch_fails_through_the_launch_timeout():
              for k in range(5)]
     assert kinds == [[CommandKind.ARM]] * 3 + [[], []]
     assert relaunch.failed and relaunch.reason == "no take-off within 0.05 s: arm rejected: battery low"
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan])
+def test_bad_timeouts_are_refused_with_the_field_named(bad):
+    with pytest.raises(ValueError, match=r"LaunchParams\.timeout_s"):
+        LaunchParams(timeout_s=bad)
+    assert Launcher(Program(), LaunchParams(timeout_s=math.inf)).launch.timeout_s == math.inf

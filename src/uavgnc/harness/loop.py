@@ -198,7 +198,7 @@ class ClosedLoop:
         has_actors = bool(arena.robots) or arena.carrier is not None
         self.actors = WorldActors(self.sim.model, self.sim.data, arena, np.random.default_rng(actors_seq)) \
             if has_actors else None
-        self.sensors = SensorRig(self.sim, vehicle.name, int(sensors_seq.generate_state(1)[0]), sensing) \
+        self.sensors = SensorRig(self.sim, vehicle.sensor_suite, int(sensors_seq.generate_state(1)[0]), sensing) \
             if sensing is not None else None
         params = fcu_params or FlightControllerParams(
             mass_kg=self.sim.mass_kg, inertia_diag_kg_m2=tuple(self.sim.inertia_diag_kg_m2), geometry=vehicle.geometry

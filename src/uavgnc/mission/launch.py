@@ -43,6 +43,11 @@ def _healthy(odometry: Odometry) -> bool:
                 and np.all(np.isfinite(odometry.linear_velocity_body)))
 
 
+def _check_timeout(owner: str, timeout_s: float) -> None:
+    if not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
+        raise ValueError(f"{owner}.timeout_s must be > 0 (inf: no timeout), got {timeout_s!r}")
+
+
 class Launch:
     """Arm, request a take-off to ``altitude_m`` [m] above the arming point, then wait until the commander
     holds and the speed is below ``settled_speed_m_s`` [m/s] (steps 1–3 and the failsafes of the module
@@ -53,7 +58,8 @@ class Launch:
     """
 
     def __init__(self, altitude_m: float, settled_speed_m_s: float = 0.05, timeout_s: float = math.inf) -> None:
-        check_positive("Launch", altitude_m=altitude_m, settled_speed_m_s=settled_speed_m_s, timeout_s=timeout_s)
+        check_positive("Launch", altitude_m=altitude_m, settled_speed_m_s=settled_speed_m_s)
+        _check_timeout("Launch", timeout_s)
         self.altitude_m = altitude_m
         self.settled_speed_m_s = settled_speed_m_s
         self.timeout_s = timeout_s
@@ -96,12 +102,13 @@ class LaunchParams:
 
     altitude_m: float = unit("m", 1.0, "take-off altitude above the arming point")
     settled_speed_m_s: float = unit("m/s", 0.05, "speed below which the take-off hover counts as settled")
-    timeout_s: float = unit("s", 60.0, "not hovering settled this long after the first step: the launch fails")
+    timeout_s: float = unit("s", 60.0, "not hovering settled this long after the first step: the launch fails "
+                            "(inf: wait)")
     land_at_end: bool = unit("", False, "land when the program is done; finished once disarmed")
 
     def __post_init__(self) -> None:
-        check_positive("LaunchParams", altitude_m=self.altitude_m, settled_speed_m_s=self.settled_speed_m_s,
-                       timeout_s=self.timeout_s)
+        check_positive("LaunchParams", altitude_m=self.altitude_m, settled_speed_m_s=self.settled_speed_m_s)
+        _check_timeout("LaunchParams", self.timeout_s)
 
 
 @dataclass(frozen=True)
