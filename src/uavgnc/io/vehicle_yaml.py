@@ -10,8 +10,9 @@ Where the schema lives: DESIGN.md's layers forbid ``sim`` to import ``io``, and 
 vehicles (cameras, the carrier actor), so the mapping ↔ spec schema is ``sim.vehicles.vehicle_from_mapping``
 and ``sim.vehicles.vehicle_spec(name)`` is a view of the shipped files. This module adds what a user file
 needs on top: a name or a path, YAML syntax errors, and the file's name in every message. It reuses the
-arena files' resolution rule (``arena_yaml``: a value ending in ``.yaml``/``.yml`` or holding a path separator
-is a path) and the arena specs' ``SpecError`` (field path, reason, value).
+arena files' helpers (``arena_yaml``: a value ending in ``.yaml``/``.yml`` or holding a path separator is a
+path, read with the same error wording; the mapping check) and the arena specs' ``SpecError`` (field path,
+reason, value).
 
 Controller gains are not in the file: the flight controller's gains are in acceleration units and the same for
 every airframe (``fcu.control.position``: the mass only turns the specific thrust into newtons), so a vehicle
@@ -26,7 +27,7 @@ from typing import Any
 
 import yaml
 
-from uavgnc.io.arena_yaml import ArenaFileError, _resolve
+from uavgnc.io.arena_yaml import ArenaFileError, _mapping, _resolve
 from uavgnc.sim.spec_checks import SpecError
 from uavgnc.sim.vehicles import (
     VehicleSpec,
@@ -88,9 +89,7 @@ def load_vehicle(name_or_path: str | os.PathLike[str]) -> VehicleSpec:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise VehicleFileError(f"{source}: invalid YAML: {e}") from None
-    if not isinstance(data, dict):
-        raise VehicleFileError(f"{source}: the file must hold a mapping of vehicle fields, got {type(data).__name__}")
-    return parse_vehicle(data, source)
+    return parse_vehicle(_mapping(source, "the file (vehicle fields)", data, VehicleFileError), source)
 
 
 def dump_vehicle(spec: VehicleSpec, path: str | os.PathLike[str] | None = None, description: str | None = None) -> str:

@@ -192,7 +192,7 @@ def build_mjcf(arena: ArenaSpec, vehicle: VehicleSpec, params: SimParams | None 
          gravity=_f(0, 0, -params.gravity_m_s2))
     vis = _sub(root, "visual")
     _sub(vis, "quality", shadowsize=0, offsamples=0)
-    need_w, need_h = offscreen_size_px(arena, vehicle.name)
+    need_w, need_h = offscreen_size_px(arena, vehicle.sensor_suite)
     _sub(vis, "global", offwidth=max(params.offscreen_width_px, need_w),
          offheight=max(params.offscreen_height_px, need_h))
     _sub(vis, "map", **camera_clip_planes(arena, params.camera_near_m, params.camera_far_m))
