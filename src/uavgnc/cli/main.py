@@ -69,6 +69,14 @@ def sim(
     ``localization``: a pad tour over an LDC arena (``--arena ldc2021``) on EKF2 + drifting VO with the
     edition's localization in the companion; prints the localization and VO-drift figures.
     ``trajectory``: a minimum-snap trajectory through ``--waypoints``, slowed to ``--tilt-max`` (Appendix D).
+
+    ``circle`` (Table 3.1: r = 1 m, ω = ``--angular-rate``) flies every airframe, 0.3 to 3.75 kg, with the same
+    error and tilt, because the loop is the same: gains in acceleration units, drag per unit mass (0.1 s⁻¹ in
+    every vehicle file), a rate loop scaled by the inertia, motors far faster and no limit reached. The steady
+    radial error is r |E/R(jω)| of the position loop (2.157 cm from the gains at 0.6 rad/s; 2.00–2.08 cm flown)
+    and the steady tilt tan θ = ω r √(ω² + c'²) / g (2.16°); ``max_tilt_deg`` (3.13°) is the ramp's peak. What
+    is not per unit mass differs: a 0.5 N gust moves ANT-X 30.7 cm and ROG-1 2.5 cm (derivation and runs:
+    ``tests/harness/test_circle_airframes.py``).
     """
     if scenario == "trajectory":
         if waypoints is None:
