@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from pathlib import Path
 
 import pytest
 
@@ -49,7 +50,7 @@ def test_bad_round_facts_name_the_field(arena, kwargs, field):
 
 
 def test_a_round_needs_three_robots(arena):
-    with pytest.raises(RoundError, match="arena.robots"):
+    with pytest.raises(RoundError, match=r"arena\.robots"):
         draw_round(dataclasses.replace(arena, robots=arena.robots[:2]), 0)
 
 
@@ -59,7 +60,7 @@ def test_shortened_round_reads_the_reward_and_lands_on_the_one_rewarded_pad(aren
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     rnd_reward = "0000700000"
     built = build_ldc2021_round(arena, 0, Ldc2021RunParams(duration_s=150.0, reward=rnd_reward))
-    result, sheet, metrics = built.fly()
+    _, sheet, metrics = built.fly()
     assert not sheet.crashed
     assert sheet.picture_readable and sheet.reward_read == rnd_reward
     assert sheet.picture_time_s < 120.0
@@ -68,3 +69,17 @@ def test_shortened_round_reads_the_reward_and_lands_on_the_one_rewarded_pad(aren
     assert sheet.score == sheet.max_achievable == 7
     assert [t.state for t in built.mission.transitions][-1] == "end"
     assert metrics["loc_rmse_horizontal_m"] < 0.15
+
+
+def test_shortened_round_on_an_arena_file_we_did_not_ship():
+    """examples/arenas/ldc2021_warehouse.yaml (six other boxes, pads 4 and 9 on 1.0 m and 1.5 m boxes, the PTZ
+    mid-south): the mission reads it all from the file; only pad 4 (on its 1.0 m box) is rewarded."""
+    logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
+    path = Path(__file__).resolve().parents[2] / "examples" / "arenas" / "ldc2021_warehouse.yaml"
+    built = build_ldc2021_round(load_arena(str(path)), 0, Ldc2021RunParams(duration_s=90.0, reward="0009000000"))
+    _, sheet, _ = built.fly()
+    assert not sheet.crashed and sheet.picture_readable and sheet.reward_read == "0009000000"
+    assert list(sheet.sequence) == ["4"] and sheet.landings_valid == sheet.landings_attempted == 1
+    assert sheet.score == 9
+    (landing,) = sheet.landings
+    assert landing.pad == "4" and max(map(abs, landing.offset_xy_m)) < 0.2  # ROG-2's feet lie 0.156 m from its centre
