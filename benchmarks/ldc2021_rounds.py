@@ -77,12 +77,11 @@ def main() -> int:
         results = []
         for f in futures:
             r = f.result()
-            results.append(r)
-            if not args.json:
-                print(f"  {Path(r['arena']).stem} seed {r['seed']}: {r['score']}/{r['max_achievable']}, "
-                      f"landings {r['landings_valid']}/{r['landings_attempted']}, picture "
-                      f"{r['picture_time_s']} s, crashed {r['crashed']}, {r['duration_s']:.0f} s simulated "
-                      f"in {r['wall_s']:.0f} s", file=sys.stderr, flush=True)
+            results.append(r)  # progress on stderr, also with --json
+            print(f"  {Path(r['arena']).stem} seed {r['seed']}: {r['score']}/{r['max_achievable']}, "
+                  f"landings {r['landings_valid']}/{r['landings_attempted']}, picture "
+                  f"{r['picture_time_s']} s, crashed {r['crashed']}, {r['duration_s']:.0f} s simulated "
+                  f"in {r['wall_s']:.0f} s", file=sys.stderr, flush=True)
     summary = []
     for a in arenas:
         rounds = [r for r in results if r["arena"] == a]
