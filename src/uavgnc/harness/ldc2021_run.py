@@ -49,11 +49,17 @@ PICTURE_RATE_HZ = 10.0
 @dataclass(frozen=True)
 class Ldc2021RunParams:
     """What a round flies: vehicle, length [s], perception mode, the mission's settings, the round's given facts
-    (None: drawn from the seed)."""
+    (None: drawn from the seed).
+
+    ``perception="rendered"``: every image the stack uses is a MuJoCo frame through OpenCV — the drone's marker
+    detections (``harness.sensing``: the cameras of ``rendered_cameras``, None: all; the others stay in the
+    fast mode), the ground station's PTZ and the reward pictures; ``"fast"``: the geometric detectors.
+    """
 
     vehicle: str = "rog2"
     duration_s: float = 1800.0
     perception: str = "fast"
+    rendered_cameras: tuple[str, ...] | None = None
     mission: Ldc2021Params = field(default_factory=Ldc2021Params)
     rules: RoundRules = field(default_factory=RoundRules)
     takeoff_pad: str | None = None
@@ -137,7 +143,8 @@ def build_ldc2021_round(arena: ArenaSpec, seed: int, params: Ldc2021RunParams | 
     world = round_arena(arena, rnd)
     briefing = briefing_for(world, rnd, p.vehicle, BATTERY_TOPIC)
     mission = Ldc2021Mission(briefing, p.mission)
-    lp = LocalizationRunParams(vehicle=p.vehicle, duration_s=p.duration_s, seed=seed)
+    lp = LocalizationRunParams(vehicle=p.vehicle, duration_s=p.duration_s, seed=seed, perception=p.perception,
+                               rendered_cameras=p.rendered_cameras)
     run = build_marker_localization_run(world, lp, mission=mission)
     loop = run.loop
     station_b = ptz_briefing(loop.sim)

@@ -127,6 +127,8 @@ class LocalizationRunParams:
     mapping: bool = unit("", False, "build the OctoMap from geometric ZED clouds at the localized pose (and fly "
                          "the views)")
     detectors: tuple[str, ...] | None = unit("", None, "fast-mode detectors; None: those of the localization")
+    perception: str = unit("", "fast", "detections from geometry (fast) or rendered frames (harness.sensing)")
+    rendered_cameras: tuple[str, ...] | None = unit("", None, "rendered perception: cameras rendered (None: all)")
     point_cloud_rate_hz: float = unit("Hz", 2.0, "geometric ZED clouds of a mapping (or hybrid) flight")
     estimator: str = unit("", "ekf2", "the flight controller's estimator (harness.estimation.ESTIMATORS)")
     ekf2_height_source: str | None = unit("", "ev", "EKF2's height: vision (§4.3.7 kept the altimeter out)")
@@ -209,12 +211,13 @@ def altimeter_mount(vehicle: str) -> np.ndarray:
 def _ekf2_loop(arena: ArenaSpec, p: LocalizationRunParams, companion: Companion, detectors: tuple[str, ...],
                clouds: bool, vo_via_companion: bool = False) -> ClosedLoop:
     """The closed loop of a localization flight: the estimator of ``p`` (EKF2 with vision height) on the
-    vehicle's sensors, perception in its fast mode (``p.detectors``, else the localization's ``detectors``),
+    vehicle's sensors, perception in ``p.perception``'s mode (``p.detectors``, else the localization's ``detectors``),
     geometric ZED clouds at ``p.point_cloud_rate_hz`` when ``clouds``, the VO routed through the companion when
     ``vo_via_companion``."""
     rate = p.point_cloud_rate_hz if clouds else 0.0
     sensing = SensingParams(cameras=False, point_cloud_rate_hz=rate, geometric_depth=clouds,
                             black_wall=p.black_wall, detectors=p.detectors if p.detectors is not None else detectors,
+                            perception=p.perception, rendered_cameras=p.rendered_cameras,
                             vo_drift_scale=p.vo_drift_scale)
     return ClosedLoop(arena, vehicle_spec(p.vehicle), companion, LoopParams(duration_s=p.duration_s),
                       sensing=sensing, seed=p.seed, estimator=p.estimator, ekf2_height_source=p.ekf2_height_source,

@@ -77,8 +77,8 @@ class RewardCameraNode:
         if self.rendered:
             if seen.inside and seen.facing and self._renderer is not None and self._image_reader is not None:
                 frame = self._renderer.render(t_us)
-                reading = self._image_reader.read(np.asarray(frame.rgb.data), t_us, K=frame.info.K,
-                                                  D=frame.info.D, frame_id=self.camera.frame_id)
+                reading = self._image_reader.read(frame.rgb, t_us, K=frame.info.K, D=frame.info.D,
+                                                  frame_id=self.camera.frame_id)  # rgb8: greyed as RGB
         elif seen.readable:
             reading = self.reader.read(t_us, target, target_velocity=v_R, frame_id=self.camera.frame_id)
         self.readable_frames += int(seen.readable)

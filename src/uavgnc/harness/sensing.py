@@ -200,6 +200,9 @@ class SensorRig:
                 else None
             self._cams.append(_RigCamera(renderer, p.cameras, frame_detectors))
         self.cameras: list[CameraRenderer] = [c.renderer for c in self._cams]
+        #: cameras whose detections come from rendered frames, and how many frames each has detected on
+        self.rendered_detection_cameras = tuple(c.name for c in specs if c.name in rendered)
+        self.detected_frames = dict.fromkeys(self.rendered_detection_cameras, 0)
         self._stereo = StereoPointCloud(StereoParams(stride=p.point_cloud_stride), np.random.default_rng(stereo_seq))
         self._cloud_period_us = round(1e6 / p.point_cloud_rate_hz) if p.point_cloud_rate_hz > 0 else 0
         self._next_cloud_us = 0
@@ -280,6 +283,7 @@ class SensorRig:
         frame = cam.renderer.render(t_us)
         deliver = frame.available_us
         if cam.detectors is not None:
+            self.detected_frames[cam.renderer.spec.name] += 1
             R_LC = level_from_optical(cam.renderer.pose_in_map()[1]) if "poles" in cam.detectors.kinds else None
             for kind, detection in cam.detectors.detect(frame, R_LC):
                 self._push(deliver, self.detections_topic(cam.renderer.spec.name, kind), detection)
