@@ -105,3 +105,28 @@ def test_rendered_cameras_must_be_the_vehicles():
                                                    rendered_cameras=("belly",)))
     with pytest.raises(ValueError, match="perception must be one of fast, rendered"):
         SensingParams(perception="photoreal")
+
+
+def test_rendered_mode_measures_the_coloured_poles_like_the_fast_mode():
+    """LDC 2020 (ROG-1 climbing from its start): the yellow pole 11.7 m away seen by the ZED, measured by the HSV
+    pole detector on rendered VGA frames and by the geometric fast mode (§4.2.2, eq. 4.5-4.7) on the same frames.
+    Once the pole is seen whole (from 1.5 s) both give the height-based distance: azimuth within 1.5 mrad and
+    distance within 0.12 m (measured: ≤ 0.97 mrad and ≤ 0.08 m, the fast mode's noise)."""
+    def poles(perception: str) -> list:
+        got: dict[str, list] = {}
+        sensing = SensingParams(cameras=False, point_cloud_rate_hz=0.0, detectors=("poles",), perception=perception,
+                                rendered_cameras=("zed",))
+        loop = ClosedLoop(load_arena("ldc2020"), vehicle_spec("rog1"), ScriptedFlight(Shape.HOVER),
+                          LoopParams(duration_s=3.0), sensing=sensing, seed=1,
+                          recorders=(lambda topic, msg: got.setdefault(topic, []).append(msg),))
+        loop.run()
+        loop.sensors.close()
+        return got["/zed/poles"]
+
+    fast, rendered = poles("fast"), poles("rendered")
+    assert [m.t_us for m in rendered] == [m.t_us for m in fast] and len(rendered) >= 44  # 15 Hz
+    whole = [(f, r) for f, r in zip(fast, rendered, strict=True) if f.t_us >= 1_500_000]
+    assert len(whole) >= 21
+    for f, r in whole:
+        assert r.color == f.color == "yellow" and r.frame_id == "zed_optical_frame" and r.full_height
+        assert abs(r.azimuth_rad - f.azimuth_rad) < 1.5e-3 and abs(r.distance_m - f.distance_m) < 0.12
