@@ -21,7 +21,8 @@ from uavgnc.cli.mission import register as register_mission
 from uavgnc.cli.output import finite_metrics, report
 from uavgnc.cli.plan import register as register_plan
 from uavgnc.cli.progress import run_with_progress
-from uavgnc.cli.sim_localization import run_localization
+from uavgnc.cli.scenario import register as register_scenario
+from uavgnc.cli.sim_localization import explicit_options, run_localization
 from uavgnc.cli.sim_trajectory import run_trajectory
 from uavgnc.cli.vehicle import register as register_vehicle
 from uavgnc.cli.vehicle import resolve_vehicle
@@ -45,6 +46,7 @@ def _root() -> None:
 
 @app.command()
 def sim(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Argument(
         help="hover | step | circle | figure8 | yaw-follow | takeoff-land | localization | trajectory")],
     vehicle: Annotated[str | None, typer.Option(
@@ -63,6 +65,8 @@ def sim(
     tilt_max: Annotated[float, typer.Option(help="trajectory: tilt limit of the feasibility scaling [deg]")] = 15.0,
     speed: Annotated[float, typer.Option(help="trajectory: nominal speed and acceleration of the timing")] = 1.5,
     as_json: Annotated[bool, typer.Option("--json", help="print the metrics as one JSON object")] = False,
+    scenario_file: Annotated[str | None, typer.Option("--scenario", help="localization: a scenario NAME|FILE "
+                             "whose values the options given here override [default: the arena's]")] = None,
 ) -> None:
     """Fly a scripted scenario in the closed loop and write runs/<name>-<UTC>/ (metrics.json, log.mcap).
 
@@ -93,7 +97,8 @@ def sim(
         if not (math.isfinite(duration) and duration > 0):
             raise fail(f"--duration must be a positive number of seconds, got {duration}")
         try:
-            metrics = run_localization(arena, vehicle, duration, seed, out, show_progress=not as_json)
+            metrics = run_localization(arena, vehicle, duration, seed, out, altitude, not as_json, scenario_file,
+                                       explicit_options(ctx))
         except InputError as exc:
             raise fail(str(exc)) from None
         report("uavgnc sim localization", metrics, as_json)
@@ -145,6 +150,7 @@ register_detect(app)
 register_ekf(app)
 register_plan(app)
 register_mission(app)
+register_scenario(app)
 register_vehicle(app)
 
 

@@ -4,10 +4,15 @@ Each round (seeds S … S+N−1) draws its take-off pad, robot ids, collaborativ
 regions (``harness.ldc2021_round``; ``--takeoff-pad``, ``--reward`` and ``--collaborative`` give them
 instead), flies the mission of ``mission.ldc2021`` and writes a run folder (``metrics.json``, ``log.mcap``,
 ``report.html``). Several rounds give the contest score (the best three).
+
+``--scenario NAME|FILE`` flies an ``ldc2021`` scenario (``io.scenario_yaml``; the built-in ``ldc2021``: four
+rounds), its values the defaults that the options given on the command line override; without it the
+built-in ``ldc2021`` scenario flies with the command's options (one round by default).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -21,13 +26,16 @@ from rich.table import Table
 from uavgnc.cli.errors import InputError, fail
 from uavgnc.cli.output import report
 from uavgnc.cli.progress import run_with_progress
+from uavgnc.cli.sim_localization import explicit_options
 from uavgnc.harness.ldc2021_referee import contest_score
 from uavgnc.harness.ldc2021_round import RoundError
 from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams, build_ldc2021_round
+from uavgnc.harness.scenario_run import Ldc2021Rounds, Scenario, ldc2021_run_params, round_seeds
 from uavgnc.io.arena_yaml import ArenaFileError, load_arena
 from uavgnc.io.mcap_log import McapLogger
 from uavgnc.io.mission_report import write_round_report
 from uavgnc.io.run_folder import RunFolder
+from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario
 
 SHEET_KEYS = ("score", "max_achievable", "landings_attempted", "landings_valid", "crashed", "picture_readable",
               "picture_time_s", "reward_true", "reward_read", "sequence", "battery_used", "duration_s",
@@ -70,6 +78,46 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
     return metrics
 
 
+def fly_scenario(s: Scenario, out: Path, show_progress: bool) -> dict[str, Any]:
+    """Fly the rounds of an ``ldc2021`` scenario (seeds base … base + rounds − 1); returns the summary."""
+    params = ldc2021_run_params(s)
+    results = [fly_round(s.arena, seed, params, out, show_progress) for seed in round_seeds(s)]
+    total = contest_score([r["score"] for r in results]) if len(results) > 1 else results[0]["score"]
+    best_max = sum(sorted((r["max_achievable"] for r in results), reverse=True)[:3])
+    return {"scenario_name": s.name, "rounds": len(results), "contest_score": total,
+            "contest_max_achievable": best_max,
+            **({k: results[0][k] for k in SHEET_KEYS} if len(results) == 1 else {}),
+            "round_results": [{k: r[k] for k in ("seed", *SHEET_KEYS, "run_dir")} for r in results]}
+
+
+def ldc2021_scenario(scenario: str | None, explicit: frozenset[str], options: dict[str, Any]) -> Scenario:
+    """The scenario an ``ldc2021`` command flies: ``scenario`` (default: the built-in ``ldc2021``, then with every
+    option applied) with the ``explicit`` options of ``options`` applied."""
+    try:
+        base = load_scenario(scenario or "ldc2021")
+    except ScenarioFileError as exc:
+        raise InputError(str(exc)) from None
+    if not isinstance(base.mission.params, Ldc2021Rounds):
+        raise InputError(f"scenario {base.name!r}: mission.program is {base.mission.program!r}; mission ldc2021 "
+                         "flies the ldc2021 program (uavgnc scenario run flies any)")
+    given = set(options) if scenario is None else set(explicit) & set(options)
+    mission_keys = {"duration": "duration_s", "rounds": "rounds", "takeoff_pad": "takeoff_pad", "reward": "reward",
+                    "collaborative": "collaborative_ids"}
+    params = dataclasses.replace(base.mission.params,
+                                 **{mission_keys[k]: options[k] for k in given & set(mission_keys)})
+    changes: dict[str, Any] = {"mission": dataclasses.replace(base.mission, params=params)}
+    if "arena" in given:
+        changes["arena"] = options["arena"]
+    if "seed" in given:
+        changes["seeds"] = dataclasses.replace(base.seeds, base=options["seed"])
+    if "perception" in given:
+        changes["sensors"] = dataclasses.replace(base.sensors, perception=options["perception"])
+    try:
+        return dataclasses.replace(base, **changes)
+    except ValueError as exc:
+        raise InputError(f"scenario {base.name!r}: {exc}") from None
+
+
 def _sheet(rounds: list[dict[str, Any]], console: Console) -> None:
     table = Table(title="LDC 2021 score sheet")
     for col in ("seed", "score", "max", "landings", "picture [s]", "read", "crashed", "battery", "loc [cm]", "RTF"):
@@ -90,6 +138,7 @@ def register(app: typer.Typer) -> None:
 
     @mission_app.command("ldc2021")
     def ldc2021(
+        ctx: typer.Context,
         arena: Annotated[str, typer.Option(help="built-in arena name or a YAML arena file")] = "ldc2021",
         rounds: Annotated[int, typer.Option(help="rounds to fly (seeds S ... S+N-1); the best three count")] = 1,
         seed: Annotated[int, typer.Option(help="seed of the first round")] = 0,
@@ -101,6 +150,8 @@ def register(app: typer.Typer) -> None:
         = None,
         out: Annotated[Path, typer.Option(help="folder that receives the run folders")] = Path("runs"),
         as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
+        scenario: Annotated[str | None, typer.Option(help="an ldc2021 scenario NAME|FILE whose values the options "
+                                                          "given here override [default: ldc2021]")] = None,
     ) -> None:
         """Fly LDC 2021 rounds: exploration, tracking, reward reading, sequence and vision landings."""
         if rounds < 1:
@@ -119,21 +170,15 @@ def register(app: typer.Typer) -> None:
                 raise fail(f"--collaborative must be two integer ids like 21,24, got {collaborative!r}") from None
         if out.exists() and not out.is_dir():
             raise fail(f"--out {str(out)!r} is a file, not a folder")
-        params = Ldc2021RunParams(duration_s=duration, perception=perception, takeoff_pad=takeoff_pad,
-                                  reward=reward, collaborative_ids=collab)  # type: ignore[arg-type]
-        results = []
-        for k in range(rounds):
-            try:
-                results.append(fly_round(arena, seed + k, params, out, not as_json))
-            except InputError as exc:
-                raise fail(str(exc)) from None
-        total = contest_score([r["score"] for r in results]) if len(results) > 1 else results[0]["score"]
-        best_max = sum(sorted((r["max_achievable"] for r in results), reverse=True)[:3])
-        summary: dict[str, Any] = {"rounds": len(results), "contest_score": total,
-                                   "contest_max_achievable": best_max,
-                                   **({k: results[0][k] for k in SHEET_KEYS} if len(results) == 1 else {}),
-                                   "round_results": [{k: r[k] for k in ("seed", *SHEET_KEYS, "run_dir")}
-                                                     for r in results]}
+        explicit = explicit_options(ctx)
+        options = {"arena": arena, "rounds": rounds, "seed": seed, "perception": perception, "duration": duration,
+                   "takeoff_pad": takeoff_pad, "reward": reward, "collaborative": collab}
+        try:
+            summary = fly_scenario(ldc2021_scenario(scenario, explicit, options), out, not as_json)
+        except InputError as exc:
+            raise fail(str(exc)) from None
+        results = summary["round_results"]
+        total = summary["contest_score"]
         if as_json:
             report("uavgnc mission ldc2021", summary, True)
             return

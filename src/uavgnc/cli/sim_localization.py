@@ -1,12 +1,12 @@
 """``uavgnc sim localization``: the LDC localization flights (issue 7) from the command line.
 
-The edition's stack, on EKF2 + drifting VO with perception in its geometric fast mode:
-
-* ``--arena ldc2021`` (or ``ldc``, the same layout without the black wall, or any arena with known ArUco pads):
-  the §4.3.2 marker-map KF, ROG-2, the mapping views of the known faces and the pads;
-* ``--arena ldc2022``: the §4.4.2 hybrid localization (one ArUco pad + AMCL on the ZED2i point cloud) with the
-  altimeter-compensated VO fed to EKF2, ROG-3, the mapping views at the flight altitude and the pad;
-* ``--arena ldc2020``: the §4.2.2 EKF-SLAM on the known poles and the QR pads it meets, ROG-1.
+A flight is a scenario (``io.scenario_yaml``, ``uavgnc scenario list``): the scenario names the localization by
+its ``localization.method``, never by the arena's name. ``--scenario NAME|FILE`` flies that scenario, its values
+the defaults that the options given on the command line override; without it, the built-in localization
+scenario of the ``--arena`` (``ldc``, ``ldc2020``, ``ldc2021``, ``ldc2022``: the §4.3.2 marker-map KF on ROG-2,
+the §4.2.2 EKF-SLAM on ROG-1, the same KF with the black wall, the §4.4.2 hybrid localization on ROG-3) flies
+with the command's options, and any other arena (a file, ``flyart``) flies ``ldc-localization``'s marker-map KF
+(any arena with known ArUco pads).
 
 Every run builds the OctoMap from the ZED point clouds at the localized pose and scores it against the true
 arena. The run folder receives ``metrics.json``, ``log.mcap`` and ``map.bt``.
@@ -14,54 +14,88 @@ arena. The run folder receives ``metrics.json``, ``log.mcap`` and ``map.bt``.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
+import click
 from rich.console import Console
 
 from uavgnc.cli.errors import InputError
 from uavgnc.cli.progress import run_with_progress
-from uavgnc.harness.localization_run import (
-    LocalizationRunParams,
-    build_hybrid_run,
-    build_marker_localization_run,
-    build_slam_run,
-    hybrid_metrics,
-    localization_metrics,
-    slam_metrics,
-)
+from uavgnc.harness.scenario_run import LocalizationFlight, Scenario, build_localization_flight
 from uavgnc.io.arena_yaml import ArenaFileError, load_arena
 from uavgnc.io.mcap_log import McapLogger
 from uavgnc.io.run_folder import RunFolder
-from uavgnc.mission.tour import TourParams
+from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario, localization_scenario_for_arena
 
-EDITION_VEHICLE = {"ldc2020": "rog1", "ldc2021": "rog2", "ldc": "rog2", "ldc2022": "rog3"}
+FALLBACK_SCENARIO = "ldc-localization"
+"""The scenario an arena without a built-in localization scenario flies (the marker-map KF)."""
 
-
-#: arena name → (run builder, metrics) of that edition's stack; other arenas fly the marker-map KF
-_STACKS: dict[str, tuple[Callable[..., Any], Callable[..., dict[str, Any]]]] = {
-    "ldc2020": (build_slam_run, slam_metrics),
-    "ldc2022": (build_hybrid_run, hybrid_metrics),
-}
+_OPTIONS = ("arena", "vehicle", "duration", "seed", "altitude")
 
 
-def run_localization(arena: str, vehicle: str | None, duration_s: float, seed: int, out: Path,
-                     altitude: float | None = None, show_progress: bool = True) -> dict[str, object]:
-    """Fly the localization tour and return its metrics (also written to the run folder)."""
+def explicit_options(ctx: click.Context) -> frozenset[str]:
+    """The parameters of a command given on the command line (not left at their defaults)."""
+    return frozenset(name for name in ctx.params
+                     if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE)
+
+
+def load_scenario_option(name_or_path: str) -> Scenario:
+    """The scenario of a ``--scenario NAME|FILE`` option; ``InputError`` naming file, field and value."""
     try:
-        spec = load_arena(arena)
+        return load_scenario(name_or_path)
+    except ScenarioFileError as exc:
+        raise InputError(str(exc)) from None
+
+
+def localization_scenario(arena: str, vehicle: str | None, duration_s: float, seed: int,
+                          altitude: float | None = None, scenario: str | None = None,
+                          explicit: frozenset[str] | None = None) -> Scenario:
+    """The scenario a ``sim localization`` command flies (module docstring): ``scenario`` with the ``explicit``
+    options applied (None: all), or the arena's built-in scenario with every option applied."""
+    if scenario is None:
+        base = load_scenario_option(localization_scenario_for_arena(arena) or FALLBACK_SCENARIO)
+        given = set(_OPTIONS) if explicit is None else set(explicit) | {"arena", "duration", "seed"}
+    else:
+        base = load_scenario_option(scenario)
+        given = set(_OPTIONS) if explicit is None else set(explicit)
+    if base.mission.program != "localization":
+        raise InputError(f"scenario {base.name!r}: mission.program is {base.mission.program!r}; sim localization "
+                         "flies the localization program (uavgnc scenario run flies any)")
+    flight = base.mission.params
+    assert isinstance(flight, LocalizationFlight)
+    tour = flight.tour
+    if "duration" in given:
+        flight = dataclasses.replace(flight, duration_s=duration_s)
+        tour = dataclasses.replace(tour, flight_time_s=duration_s)
+    if "altitude" in given and altitude is not None:
+        tour = dataclasses.replace(tour, altitude_m=altitude)
+    changes: dict[str, object] = {"mission": dataclasses.replace(base.mission,
+                                                                 params=dataclasses.replace(flight, tour=tour))}
+    if "arena" in given:
+        changes["arena"] = arena
+    if "vehicle" in given and vehicle is not None:
+        changes["vehicle"] = vehicle
+    if "seed" in given:
+        changes["seeds"] = dataclasses.replace(base.seeds, base=seed)
+    try:
+        return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise InputError(f"scenario {base.name!r}: {exc}") from None
+
+
+def fly_localization(s: Scenario, out: Path, show_progress: bool = True) -> dict[str, object]:
+    """Fly a ``localization`` scenario, write its run folder and return its metrics."""
+    try:
+        spec = load_arena(s.arena)
     except (ArenaFileError, ValueError, KeyError) as exc:
         raise InputError(str(exc).strip("'\"")) from None
-    vehicle = vehicle or EDITION_VEHICLE.get(spec.name, "rog2")
-    tour = TourParams(flight_time_s=duration_s, **({} if altitude is None else {"altitude_m": altitude}))
-    params = LocalizationRunParams(vehicle=vehicle, duration_s=duration_s, seed=seed, tour=tour, mapping=True)
-    build, score = _STACKS.get(spec.name, (build_marker_localization_run, localization_metrics))
     try:
-        run = build(spec, params)
+        run, score = build_localization_flight(s, spec)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    duration_s = run.loop.loop.duration_s
     run_dir = RunFolder.create(out, f"localization-{spec.name}")
     # Rejected readings are counted in the metrics; the per-reading warnings would flood the terminal.
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
@@ -69,11 +103,21 @@ def run_localization(arena: str, vehicle: str | None, duration_s: float, seed: i
         run.loop.bus.add_recorder(logger.record)
         result = run_with_progress(run.run, f"localization · {spec.name}", duration_s, Console(stderr=True),
                                    show_progress)
-    metrics: dict[str, object] = {"scenario": "localization", "arena": spec.name, "vehicle": vehicle, "seed": seed,
-                                  "duration_s": result.simulated_s, "crashed": result.crashed,
+    metrics: dict[str, object] = {"scenario": "localization", "scenario_name": s.name, "arena": spec.name,
+                                  "vehicle": s.vehicle, "localization": s.localization.method,
+                                  "seed": s.seeds.base, "duration_s": result.simulated_s, "crashed": result.crashed,
                                   "real_time_factor": result.real_time_factor,
                                   **score(run, result), "run_dir": str(run_dir.path)}
     if run.flight.mapping is not None:
         run.flight.mapping.mapper.write_bt(run_dir.map_bt)  # opens in octovis
     run_dir.write_metrics(metrics)
     return metrics
+
+
+def run_localization(arena: str, vehicle: str | None, duration_s: float, seed: int, out: Path,
+                     altitude: float | None = None, show_progress: bool = True, scenario: str | None = None,
+                     explicit: frozenset[str] | None = None) -> dict[str, object]:
+    """Fly the localization flight of the command's options (``localization_scenario``) and return its metrics
+    (also written to the run folder)."""
+    return fly_localization(localization_scenario(arena, vehicle, duration_s, seed, altitude, scenario, explicit),
+                            out, show_progress)
