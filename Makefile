@@ -11,7 +11,7 @@ export MUJOCO_GL
 OPENBLAS_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS
 
-.PHONY: setup run test lint lock bench
+.PHONY: setup run test lint lock bench rounds
 
 setup: $(STAMP)
 
@@ -29,7 +29,7 @@ test: setup
 	$(BIN)/python -m pytest -n 2 -q
 
 lint: setup
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/lint-imports
 
 lock:
@@ -38,3 +38,8 @@ lock:
 
 bench: setup
 	$(BIN)/python benchmarks/sim_speed.py
+
+# Issue 12's acceptance: four full LDC 2021 rounds on the built-in arena and on the two arena files of
+# examples/arenas (fast perception, two processes); prints the score sheets and the checks, exit 1 on a failure.
+rounds: setup
+	$(BIN)/python benchmarks/ldc2021_rounds.py --rounds 4 --jobs 2
