@@ -66,8 +66,10 @@ LOCALIZATIONS: dict[str, type] = {"marker_map": MarkerLocalizerParams, "ekf_slam
 class SensorsChoice:
     """The sensor suite's settings (``harness.sensing.SensingParams``); the vehicle's file gives the sensors."""
 
-    perception: str = unit("", "fast", "fast (geometric detections) or rendered (images through OpenCV)")
-    detectors: tuple[str, ...] | None = unit("", None, "fast-mode detectors; None: those the localization needs")
+    perception: str = unit("", "fast", "fast (geometric detections) or rendered (frames through OpenCV)")
+    rendered_cameras: tuple[str, ...] | None = unit("", None, "rendered perception: the cameras rendered (None: "
+                                                    "all; the others stay fast)")
+    detectors: tuple[str, ...] | None = unit("", None, "detectors; None: those the localization needs")
     vo_drift_scale: float = unit("", 1.0, "× the VO drift (Fig. 4.21 stress)")
     black_wall: bool | None = unit("", None, "the black wall's VO zone (§4.3.7); None: the arena's")
     point_cloud_rate_hz: float = unit("Hz", 2.0, "ZED clouds of a mapping flight")
@@ -204,9 +206,6 @@ class Scenario:
         if self.referee != REFEREES[program]:
             raise SpecError("scenario", "referee", f"must be {REFEREES[program]!r} for mission program {program}",
                             self.referee)
-        if program == "localization" and self.sensors.perception != "fast":
-            raise SpecError("scenario", "sensors.perception", "must be fast for the localization flights",
-                            self.sensors.perception)
         if program == "ldc2021":
             self._check_ldc2021()
 
@@ -215,8 +214,8 @@ class Scenario:
         fixed = ((self.localization, LocalizationChoice(), "localization",
                   "the ldc2021 program flies the marker-map localization with its default parameters"),
                  (self.estimator, EstimatorChoice(), "estimator", "the ldc2021 program flies EKF2 on vision height"),
-                 (dataclasses.replace(self.sensors, perception="fast"), SensorsChoice(), "sensors",
-                  "the ldc2021 program sets only sensors.perception"))
+                 (dataclasses.replace(self.sensors, perception="fast", rendered_cameras=None), SensorsChoice(),
+                  "sensors", "the ldc2021 program sets only sensors.perception and sensors.rendered_cameras"))
         for value, default, key, reason in fixed:
             if value != default:
                 diff = next(f.name for f in dataclasses.fields(default) if getattr(value, f.name) !=
@@ -234,7 +233,8 @@ def localization_run_params(s: Scenario) -> LocalizationRunParams:
     return LocalizationRunParams(
         vehicle=s.vehicle, duration_s=flight.duration_s, seed=s.seeds.base, tour=flight.tour,
         black_wall=s.sensors.black_wall, vo_drift_scale=s.sensors.vo_drift_scale, mapping=flight.mapping,
-        detectors=s.sensors.detectors, point_cloud_rate_hz=s.sensors.point_cloud_rate_hz,
+        detectors=s.sensors.detectors, perception=s.sensors.perception,
+        rendered_cameras=s.sensors.rendered_cameras, point_cloud_rate_hz=s.sensors.point_cloud_rate_hz,
         estimator=s.estimator.name, ekf2_height_source=s.estimator.height_source,
         mapping_views=flight.mapping_views, hybrid=flight.hybrid, **extra)
 
@@ -270,6 +270,7 @@ def ldc2021_run_params(s: Scenario) -> Ldc2021RunParams:
     if not isinstance(r, Ldc2021Rounds):
         raise ValueError(f"scenario {s.name!r}: mission program {s.mission.program} is not ldc2021")
     return Ldc2021RunParams(vehicle=s.vehicle, duration_s=r.duration_s, perception=s.sensors.perception,
+                            rendered_cameras=s.sensors.rendered_cameras,
                             mission=r.mission, rules=r.rules, takeoff_pad=r.takeoff_pad, reward=r.reward,
                             collaborative_ids=r.collaborative_ids)
 

@@ -8,8 +8,8 @@ unknown keys are errors)::
     description: text
     arena: ldc2022                # a built-in arena name or an arena file (relative to this file)
     vehicle: rog3                 # rog1 | rog2 | rog3 | antx | carrier1
-    sensors: {perception: fast, detectors: [markers], vo_drift_scale: 1.0, black_wall: null,
-              point_cloud_rate_hz: 2.0}
+    sensors: {perception: fast, rendered_cameras: null, detectors: [markers], vo_drift_scale: 1.0,
+              black_wall: null, point_cloud_rate_hz: 2.0}
     estimator: {name: ekf2, height_source: ev}
     localization:                 # method + any field of its filter's parameters
       method: hybrid              # marker_map (MarkerLocalizerParams) | ekf_slam (EkfSlamParams)

@@ -6,7 +6,7 @@ name: ldc2021
 description: "LDC 2021 contest: exploration, tracking, reward reading, landing sequence (thesis 4.3), 4 rounds"
 arena: ldc2021
 vehicle: rog2
-sensors: {perception: fast}   # fast | rendered (images through OpenCV)
+sensors: {perception: fast}   # fast | rendered (frames through OpenCV); rendered_cameras: [down, ...]
 estimator: {name: ekf2, height_source: ev}
 localization: {method: marker_map}
 mission:
