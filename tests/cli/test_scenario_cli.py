@@ -6,6 +6,8 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from uavgnc.cli.main import app
+from uavgnc.cli.mission import ldc2021_scenario
+from uavgnc.cli.sim_localization import localization_scenario
 from uavgnc.io.scenario_yaml import list_scenarios, load_scenario
 
 
@@ -50,3 +52,19 @@ def test_a_bad_scenario_file_is_one_error_line_and_exit_2(tmp_path):
         assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("uavgnc: error:"), proc.stderr
         assert str(bad) in lines[0] and "altitude_m" in lines[0] and "-1" in lines[0]
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_scenario_sets_defaults_that_the_options_given_override():
+    options = {"arena": "ldc2021", "rounds": 2, "seed": 7, "perception": "fast", "duration": 60.0,
+               "takeoff_pad": None, "reward": None, "collaborative": None}
+    s = ldc2021_scenario("ldc2021", frozenset({"rounds", "seed"}), options)
+    assert (s.mission.params.rounds, s.seeds.base, s.mission.params.duration_s) == (2, 7, 1800.0)
+    assert ldc2021_scenario(None, frozenset(), options).mission.params.duration_s == 60.0  # no scenario: all
+    loc = localization_scenario("ldc2021", None, 12.0, 3, scenario="ldc2022-localization",
+                                explicit=frozenset({"duration"}))
+    assert (loc.arena, loc.vehicle, loc.localization.method, loc.seeds.base) == ("ldc2022", "rog3", "hybrid", 0)
+    assert loc.mission.params.duration_s == 12.0 == loc.mission.params.tour.flight_time_s
+    # without --scenario: the arena's built-in scenario (the field, not code, names the localization)
+    assert localization_scenario("ldc2020", None, 12.0, 3, explicit=frozenset()).localization.method == "ekf_slam"
+    fallback = localization_scenario("flyart", None, 12.0, 3, explicit=frozenset())
+    assert (fallback.arena, fallback.localization.method, fallback.seeds.base) == ("flyart", "marker_map", 3)
