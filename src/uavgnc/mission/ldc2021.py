@@ -36,7 +36,7 @@ from uavgnc.core.transforms import Transform
 from uavgnc.guidance.search import PlanningError
 from uavgnc.guidance.trajectory import PathTrajectory, TrapezoidLimits
 from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
-from uavgnc.mission.launch import Launch
+from uavgnc.mission.launch import LaunchedMission, LaunchParams, ProgramInputs
 from uavgnc.mission.pad_landing import LandingPad, PadLanding, PadLandingParams, Relaunch
 from uavgnc.mission.probabilistic_search import CameraFrame, ProbabilisticSearch, SearchCamera, ptz_pose
 from uavgnc.mission.sequencing import (
@@ -122,8 +122,8 @@ class Ldc2021Params:
     reserve_s: float = unit("s", 90.0, "battery time kept unused by the sequence")
     landing_flight_margin_m: float = unit("m", 0.8, "alignment height above a pad's top")
     rest_on_pad_s: float = unit("s", 2.0, "disarmed on a pad this long before the next take-off")
-    tracker: TargetTrackerParams = field(default_factory=lambda: TargetTrackerParams(accel_psd=0.2,
-                                                                                     max_coast_s=4.0))
+    tracker: TargetTrackerParams = field(default_factory=lambda: TargetTrackerParams(
+        accel_psd=0.2, max_coast_s=4.0, initial_velocity_sigma_m_s=0.3))  # ARENAS.md: the robots run ~0.3 m/s
     landing: PadLandingParams = field(default_factory=PadLandingParams)
     travel: TravelParams = field(default_factory=TravelParams)
 
@@ -164,8 +164,9 @@ class _Leg:
         return TrajectorySetpoint(t_us, s.position[0], s.velocity[0], s.acceleration[0], self.yaw)
 
 
-class Ldc2021Mission:
-    """The LDC 2021 decision state machine (see the module docstring).
+class Ldc2021Mission(LaunchedMission):
+    """The LDC 2021 decision state machine (see the module docstring); its take-off is the launch of
+    ``mission.launch.Launcher`` (a launch that fails is the failsafe end).
 
     ``report`` gathers what happened (transitions, the reading sent, the chosen sequence, the landings).
     """
@@ -183,13 +184,14 @@ class Ldc2021Mission:
         self._planner = WaypointTour(kmap, [kmap.start_m[:2]], tour)
         self._leg = _Leg(self._planner, TrapezoidLimits(p.v_max_m_s, p.a_max_m_s2, p.a_max_m_s2))
         above = max(0.5, p.altitude_m - kmap.start_m[2]) if kmap.start_m[2] < p.altitude_m - 0.5 else 0.7
-        self._launch = Launch(above, 0.1)
+        super().__init__(LaunchParams(above, 0.1))
         self.subscriptions = tuple(dict.fromkeys((*b.marker_topics.values(), b.reading_topic, b.sighting_topic,
                                                   b.ptz_frame_topic, *((b.battery_topic,) if b.battery_topic
                                                                        else ()))))
         self._topic_frame = {topic: fid for fid, topic in b.marker_topics.items()}
         self.state = State.TAKEOFF
         self._out: list[tuple[str, object]] = []
+        self._readings: list[TextReading] = []
         self._pending_frames: dict[str, list[MarkerDetection]] = {fid: [] for fid in b.marker_topics}
         self._ptz_frames: list[PtzCommand] = []
         self._ptz_seen_t: set[int] = set()
@@ -218,8 +220,12 @@ class Ldc2021Mission:
 
     # --- contract -------------------------------------------------------------------------------------------
     @property
-    def finished(self) -> bool:
+    def done(self) -> bool:
         return self.state in (State.END, State.FAILSAFE)
+
+    @property
+    def phase(self) -> str:
+        return self.state.value
 
     def _go(self, t_us: int, state: State, reason: str) -> None:
         msg = MissionState(t_us, state.value, self.state.value, reason)
@@ -228,16 +234,32 @@ class Ldc2021Mission:
         self.state = state
 
     def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        t, status, odom = inputs.t_us, inputs.status, inputs.odometry
+        """The launcher's outputs, with the mission's messages of the step (transitions, the picture)."""
         self._out = []
-        readings = self._collect(inputs.messages)
-        if status is None or odom is None:
-            return CompanionOutputs(messages=tuple(self._out))
-        if status.failsafe and self.state not in (State.END, State.FAILSAFE):
-            self._go(t, State.FAILSAFE, f"flight controller failsafe: {status.reason}")
-        out = self._step(t, status, odom, readings, inputs)
+        out = super().step(inputs)
+        if self.launcher.failed and self.state is State.TAKEOFF:
+            self._go(inputs.t_us, State.FAILSAFE, f"launch failed: {self.launcher.launch.reason}")
         return CompanionOutputs(out.commands, out.setpoint, out.transforms, out.vision,
                                 (*out.messages, *self._out))
+
+    def observe(self, inputs: CompanionInputs) -> None:
+        self._readings = self._collect(inputs.messages)
+        status = inputs.status
+        if status is not None and inputs.odometry is not None and status.failsafe \
+                and self.state not in (State.END, State.FAILSAFE):
+            self._go(inputs.t_us, State.FAILSAFE, f"flight controller failsafe: {status.reason}")
+
+    def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
+        t, odom = inputs.t_us, inputs.odometry
+        self._takeoff_us = t
+        self._yaw = yaw_of_quat(odom.orientation)
+        self._hold = np.array(odom.position, float)
+        self._go(t, State.EXPLORATION, "take-off done")
+        return self._hold_sp(t)
+
+    def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
+        return self._step(inputs.t_us, inputs.status, inputs.odometry, self._readings,
+                          CompanionInputs(inputs.t_us, inputs.odometry, inputs.status, inputs.messages))
 
     # --- messages -------------------------------------------------------------------------------------------
     def _collect(self, messages: Sequence[tuple[str, object]]) -> list[TextReading]:
@@ -303,15 +325,6 @@ class Ldc2021Mission:
     def _step(self, t: int, status: VehicleStatus, odom: Odometry, readings: list[TextReading],
               inputs: CompanionInputs) -> CompanionOutputs:
         here = np.asarray(odom.position, float)
-        if self.state is State.TAKEOFF:
-            commands = self._launch.step(t, status, odom)
-            if commands is not None:
-                return CompanionOutputs(commands)
-            self._takeoff_us = t
-            self._yaw = yaw_of_quat(odom.orientation)
-            self._hold = here.copy()
-            self._go(t, State.EXPLORATION, "take-off done")
-            return CompanionOutputs((VehicleCommand(t, CommandKind.OFFBOARD),), self._hold_sp(t))
         if self.state in (State.EXPLORATION, State.TRACKING):
             self._onboard_intruder(odom)
         if self.state is State.EXPLORATION:
