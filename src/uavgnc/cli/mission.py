@@ -118,7 +118,8 @@ def ldc2021_scenario(scenario: str | None, explicit: frozenset[str], options: di
         raise InputError(f"scenario {base.name!r}: {exc}") from None
 
 
-def _sheet(rounds: list[dict[str, Any]], console: Console) -> None:
+def print_sheet(rounds: list[dict[str, Any]], console: Console) -> None:
+    """Print the LDC 2021 score sheet, one row per round."""
     table = Table(title="LDC 2021 score sheet")
     for col in ("seed", "score", "max", "landings", "picture [s]", "read", "crashed", "battery", "loc [cm]", "RTF"):
         table.add_column(col, justify="right")
@@ -182,6 +183,6 @@ def register(app: typer.Typer) -> None:
         if as_json:
             report("uavgnc mission ldc2021", summary, True)
             return
-        _sheet(results, Console())
+        print_sheet(results, Console())
         Console().print(f"contest score {total} (best {min(3, len(results))} rounds); reports: "
                         + ", ".join(str(Path(r['run_dir']) / 'report.html') for r in results))

@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from uavgnc.cli.errors import InputError, fail
-from uavgnc.cli.mission import fly_scenario
+from uavgnc.cli.mission import fly_scenario, print_sheet
 from uavgnc.cli.output import report
 from uavgnc.cli.sim_localization import fly_localization, load_scenario_option
 from uavgnc.io.scenario_yaml import ScenarioFileError, list_scenarios, load_scenario, scenario_text
@@ -49,8 +49,9 @@ def register(app: typer.Typer) -> None:
             report("uavgnc scenario list", {"scenarios": rows}, True)
             return
         table = Table(title="built-in scenarios")
-        for col in ("name", "program", "arena", "vehicle", "localization", "description"):
-            table.add_column(col)
+        for col in ("name", "program", "arena", "vehicle", "localization"):
+            table.add_column(col, no_wrap=True)
+        table.add_column("description")
         for name, r in rows.items():
             table.add_row(name, r["program"], r["arena"], r["vehicle"], r["localization"], r["description"])
         Console().print(table)
@@ -78,4 +79,8 @@ def register(app: typer.Typer) -> None:
             metrics = run_scenario_file(name, out, not as_json)
         except InputError as exc:
             raise fail(str(exc)) from None
+        if "round_results" in metrics and not as_json:  # an ldc2021 scenario: the score sheet
+            print_sheet(metrics["round_results"], Console())
+            Console().print(f"contest score {metrics['contest_score']}")
+            return
         report(f"uavgnc scenario run {name}", metrics, as_json)
