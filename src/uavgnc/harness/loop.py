@@ -34,6 +34,7 @@ from uavgnc.core.messages import (
     VehicleStatus,
 )
 from uavgnc.core.params import check_positive, unit
+from uavgnc.core.rng import component_rng, component_seed
 from uavgnc.core.rotations import IDENTITY_QUAT, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
 from uavgnc.fcu.estimator.ground_truth import GroundTruthEstimator
@@ -159,7 +160,8 @@ class ClosedLoop:
             bus; None (default) flies on the ground-truth estimator alone, fastest.
         estimator: ``"ground-truth"`` (default) or ``"ekf2"`` (needs ``sensing``): what the flight
             controller estimates its state with (``harness.estimation``).
-        seed: scenario seed of the sensors' and actors' noise.
+        seed: scenario seed of the sensors' and actors' noise (streams keyed ``"sensors"`` and ``"actors"``,
+            ``core.rng.component_seed``).
         ekf2_height_source: EKF2's height source (``"range"``, ``"ev"``, ``"baro"``); None: the vehicle's default.
         vo_via_companion: the VO goes to the companion only, and EKF2 fuses what the companion sends back in
             ``CompanionOutputs.vision`` (published on ``Topics.VISUAL_ODOMETRY``), as on the LDC 2022 drone where
@@ -194,11 +196,12 @@ class ClosedLoop:
         self.sim = SimEngine(arena, vehicle, sim_params or SimParams())
         xy = start_xy if start_xy is not None else tuple(arena.start_position[:2])
         self.sim.reset(xy, yaw_rad=start_yaw)
-        actors_seq, sensors_seq = np.random.SeedSequence(seed).spawn(2)
+        # streams keyed by component name (core.rng.component_seed), not by position
         has_actors = bool(arena.robots) or arena.carrier is not None
-        self.actors = WorldActors(self.sim.model, self.sim.data, arena, np.random.default_rng(actors_seq)) \
+        self.actors = WorldActors(self.sim.model, self.sim.data, arena, component_rng(seed, "actors")) \
             if has_actors else None
-        self.sensors = SensorRig(self.sim, vehicle.sensor_suite, int(sensors_seq.generate_state(1)[0]), sensing) \
+        sensors_seed = int(component_seed(seed, "sensors").generate_state(1)[0])
+        self.sensors = SensorRig(self.sim, vehicle.sensor_suite, sensors_seed, sensing) \
             if sensing is not None else None
         params = fcu_params or FlightControllerParams(
             mass_kg=self.sim.mass_kg, inertia_diag_kg_m2=tuple(self.sim.inertia_diag_kg_m2), geometry=vehicle.geometry
