@@ -144,9 +144,11 @@ class _Leg:
         self.yaw = 0.0
 
     def start(self, t_us: int, here: np.ndarray, goal_xy: Sequence[float], altitude_m: float, yaw: float) -> bool:
+        """Plan and start a leg; False when there is no path: the leg then holds ``here`` (and is done)."""
         try:
             path = self.planner.leg_path(here, goal_xy, altitude_m)
         except PlanningError:
+            self.path, self.start_us, self.goal = None, t_us, np.asarray(here, dtype=float).copy()
             return False
         self.path = PathTrajectory(path, self.limits, yaw)
         self.start_us, self.goal, self.yaw = t_us, np.array([goal_xy[0], goal_xy[1], altitude_m]), yaw
@@ -405,9 +407,10 @@ class Ldc2021Mission(LaunchedMission):
             if self._leg.done(t) or us_to_seconds(t - self._last_replan_us) >= p.replan_min_s:
                 self._start_leg(t, here, target[:2], max(p.reading_altitude_m, min(here[2], p.altitude_m)))
             return CompanionOutputs(setpoint=self._leg.setpoint(t))
-        if not self._following:  # hand over from the leg: follow from where the set-point is
+        if not self._following:  # hand over from the leg (from here when no leg was flown): no set-point jump
             self._following = True
-            self._hold = np.asarray(self._leg.setpoint(t).position, float).copy()
+            start = self._leg.setpoint(t).position if self._leg.path is not None else here
+            self._hold = np.asarray(start, float).copy()
         # follow: the tracked position at the reading altitude, moving the set-point only through free cells
         goal = np.array([target[0], target[1], p.reading_altitude_m])
         step = goal - self._hold
@@ -416,10 +419,11 @@ class Ldc2021Mission(LaunchedMission):
         nxt = self._hold + (step if n <= lim else step * lim / n)
         occ = self._planner.occupancy_at(max(p.reading_altitude_m, float(nxt[2])))
         cell = self._planner.grid.cell_of(nxt[:2])
+        v = np.zeros(3)  # feed-forward = the set-point's own motion: none when it is blocked (no overshoot)
         if self._planner.grid.contains(cell) and not occ[cell]:
+            if dt > 0.0:
+                v[:2] = (nxt[:2] - self._hold[:2]) / dt
             self._hold = nxt
-        v = np.clip(self.tracker.velocity, -p.follow_speed_m_s, p.follow_speed_m_s)
-        v[2] = 0.0
         return CompanionOutputs(setpoint=TrajectorySetpoint(t, self._hold.copy(), v, np.zeros(3), self._yaw))
 
     def _remaining_s(self, t: int) -> float:
