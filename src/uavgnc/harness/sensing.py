@@ -77,7 +77,7 @@ _NEVER_US = 2**62
 
 
 class FrameDetectors:
-    """The companion's image detectors on one camera's rendered frames (rendered perception).
+    """The companion's image detectors on rendered camera frames (rendered perception).
 
     Args:
         kinds: detector kinds (``DETECTOR_KINDS``).
@@ -94,14 +94,15 @@ class FrameDetectors:
         self._markers = MarkerDetector(arena.aruco_dictionary) if "markers" in kinds else None
         self._qr = QrDetector() if "qr" in kinds else None
         self._poles = PoleDetector() if "poles" in kinds else None
-        self._camera: PinholeCamera | None = None
+        self._cameras: dict[str, PinholeCamera] = {}
 
     def detect(self, frame: CameraFrame, R_LC: np.ndarray | None = None) -> list[tuple[str, Message]]:
         """``(kind, detection)`` of every detector on ``frame``, stamped with its capture time; ``R_LC`` the
         levelled-camera rotation for the poles (``level_from_optical``)."""
-        if self._camera is None:  # a vehicle camera's intrinsics are fixed
-            self._camera = PinholeCamera.from_camera_info(frame.info)
-        cam, t, fid = self._camera, frame.rgb.t_us, frame.rgb.frame_id
+        t, fid = frame.rgb.t_us, frame.rgb.frame_id
+        cam = self._cameras.get(fid)
+        if cam is None:  # a vehicle camera's intrinsics are fixed: one model per optical frame
+            cam = self._cameras[fid] = PinholeCamera.from_camera_info(frame.info)
         out: list[tuple[str, Message]] = []
         if self._markers is not None:
             out += [("markers", d) for d in self._markers.detect(frame.rgb, cam, self.marker_sizes, t, fid)]
