@@ -311,16 +311,19 @@ class Ldc2021Mission(LaunchedMission):
                 if res.accepted:
                     self._last_fix_us = d.t_us
 
+    def _drop_frames(self) -> None:
+        self._ptz_frames = []
+        self._ptz_seen_t = set()
+        for dets in self._pending_frames.values():
+            dets.clear()
+
     def _search_frames(self) -> list[CameraFrame]:
         frames = [CameraFrame(fid, tuple(dets)) for fid, dets in self._pending_frames.items()]
         for cmd in self._ptz_frames:
             if cmd.t_us not in self._ptz_seen_t:  # a PTZ frame without robots: DiscountCameraFovs
                 frames.append(CameraFrame("ptz_optical", (), T_BC=ptz_pose(self.b.ptz_position_m, cmd.pan_rad,
                                                                           cmd.tilt_rad), zoom=cmd.zoom))
-        self._ptz_frames = []
-        self._ptz_seen_t = set()
-        for dets in self._pending_frames.values():
-            dets.clear()
+        self._drop_frames()
         return frames
 
     # --- the machine ------------------------------------------------------------------------------------------
@@ -329,6 +332,8 @@ class Ldc2021Mission(LaunchedMission):
         here = np.asarray(odom.position, float)
         if self.state in (State.EXPLORATION, State.TRACKING):
             self._onboard_intruder(odom)
+        if self.state is not State.EXPLORATION:  # only exploration discounts with them: drop what was used
+            self._drop_frames()
         if self.state is State.EXPLORATION:
             return self._explore(t, here, odom)
         if self.state is State.TRACKING:
