@@ -18,6 +18,7 @@ messages; the regions, the intruder id and the rewards are found in flight.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections.abc import Mapping, Sequence
@@ -117,6 +118,10 @@ class Ldc2021Params:
     replan_min_s: float = unit("s", 2.0, "a new exploration waypoint replaces the leg at most this often")
     approach_m: float = unit("m", 1.2, "within this of the intruder the drone follows it directly")
     follow_speed_m_s: float = unit("m/s", 0.6, "largest speed of the following set-point")
+    follow_stop_margin_m: float = unit("m", 0.3, "the following set-point stops this far before blocked cells "
+                                       "(the drone's overshoot when it stops)")
+    yaw_rate_rad_s: float = unit("rad/s", 0.8, "largest rate of the yaw set-point: a yaw step of 150° (a leg "
+                                 "that starts backwards) saturates the mixer and tumbles the drone")
     lost_timeout_s: float = unit("s", 4.0, "intruder unseen this long → exploration around its last sighting")
     reading_confidence: float = unit("", 0.8, "a reading at least this confident is sent (else retaken)")
     reserve_s: float = unit("s", 90.0, "battery time kept unused by the sequence")
@@ -130,7 +135,12 @@ class Ldc2021Params:
     def __post_init__(self) -> None:
         check_positive("Ldc2021Params", altitude_m=self.altitude_m, reading_altitude_m=self.reading_altitude_m,
                        v_max_m_s=self.v_max_m_s, a_max_m_s2=self.a_max_m_s2, search_period_s=self.search_period_s,
-                       lost_timeout_s=self.lost_timeout_s, follow_speed_m_s=self.follow_speed_m_s)
+                       lost_timeout_s=self.lost_timeout_s, follow_speed_m_s=self.follow_speed_m_s,
+                       yaw_rate_rad_s=self.yaw_rate_rad_s)
+
+
+_FOLLOW_DT_MAX_S = 0.1
+"""Longest step [s] the following set-point integrates (a new tracking episode must not jump to the target)."""
 
 
 class _Leg:
@@ -218,6 +228,8 @@ class Ldc2021Mission(LaunchedMission):
         self.landings: list[dict[str, object]] = []
         self.transitions: list[MissionState] = []
         self.intruder_track: list[tuple[float, float, float]] = []  # (t_s, x, y) of the tracker
+        self._fed_us: dict[str, int] = {}  # newest detection time fed to the tracker, per camera frame
+        self._sent_yaw: tuple[int, float] | None = None  # (t_us, yaw [rad]) of the last set-point sent
         self.robot_sightings: list[tuple[float, int, float, float]] = []  # (t_s, id, x, y)
 
     # --- contract -------------------------------------------------------------------------------------------
@@ -260,8 +272,23 @@ class Ldc2021Mission(LaunchedMission):
         return self._hold_sp(t)
 
     def fly(self, inputs: ProgramInputs) -> CompanionOutputs:
-        return self._step(inputs.t_us, inputs.status, inputs.odometry, self._readings,
-                          CompanionInputs(inputs.t_us, inputs.odometry, inputs.status, inputs.messages))
+        out = self._step(inputs.t_us, inputs.status, inputs.odometry, self._readings,
+                         CompanionInputs(inputs.t_us, inputs.odometry, inputs.status, inputs.messages))
+        return self._slew_yaw(out, inputs.t_us, inputs.odometry)
+
+    def _slew_yaw(self, out: CompanionOutputs, t: int, odom: Odometry) -> CompanionOutputs:
+        """Limit the yaw set-point's rate to ``yaw_rate_rad_s`` (from the vehicle's yaw after a pause in the
+        set-points, e.g. a landing)."""
+        sp = out.setpoint
+        if sp is None or not math.isfinite(sp.yaw):
+            return out
+        last = self._sent_yaw
+        if last is None or us_to_seconds(t - last[0]) > 0.5:
+            last = (t, yaw_of_quat(odom.orientation))
+        lim = self.p.yaw_rate_rad_s * us_to_seconds(t - last[0])
+        yaw = last[1] + min(max(math.remainder(sp.yaw - last[1], 2 * math.pi), -lim), lim)
+        self._sent_yaw = (t, yaw)
+        return dataclasses.replace(out, setpoint=dataclasses.replace(sp, yaw=yaw))
 
     # --- messages -------------------------------------------------------------------------------------------
     def _collect(self, messages: Sequence[tuple[str, object]]) -> list[TextReading]:
@@ -295,8 +322,11 @@ class Ldc2021Mission(LaunchedMission):
 
     def _onboard_intruder(self, odom: Odometry) -> None:
         """Feed the tracker with the intruder's onboard detections (eq. 5.20–5.22)."""
-        for dets in self._pending_frames.values():
+        for frame_id, dets in self._pending_frames.items():
+            fed_us = self._fed_us.get(frame_id, -1)
             for d in dets:
+                if d.t_us <= fed_us:  # fed at an earlier step (exploration keeps its frames until its search)
+                    continue
                 if d.pose is None or d.marker_id in self.b.collaborative_ids or d.marker_id < 21 or d.marker_id > 26:
                     continue
                 if self._intruder_id is None:
@@ -310,6 +340,8 @@ class Ldc2021Mission(LaunchedMission):
                                           cov if np.all(np.isfinite(cov)) else None)
                 if res.accepted:
                     self._last_fix_us = d.t_us
+            if dets:
+                self._fed_us[frame_id] = max(fed_us, max(d.t_us for d in dets))
 
     def _drop_frames(self) -> None:
         self._ptz_frames = []
@@ -405,7 +437,8 @@ class Ldc2021Mission(LaunchedMission):
         target = self.tracker.position
         self.intruder_track.append((us_to_seconds(t), float(target[0]), float(target[1])))
         far = float(np.linalg.norm(target[:2] - here[:2])) > p.approach_m
-        dt = us_to_seconds(t - self._last_step_us) if self._last_step_us is not None else 0.0
+        # the follow set-point moves at most follow_speed × dt; dt capped so a new tracking episode starts still
+        dt = min(us_to_seconds(t - self._last_step_us), _FOLLOW_DT_MAX_S) if self._last_step_us is not None else 0.0
         self._last_step_us = t
         if far:
             self._following = False
@@ -423,9 +456,13 @@ class Ldc2021Mission(LaunchedMission):
         n = float(np.linalg.norm(step))
         nxt = self._hold + (step if n <= lim else step * lim / n)
         occ = self._planner.occupancy_at(max(p.reading_altitude_m, float(nxt[2])))
-        cell = self._planner.grid.cell_of(nxt[:2])
+        grid = self._planner.grid
+        d_xy = nxt[:2] - self._hold[:2]
+        n_xy = float(np.linalg.norm(d_xy))
+        ahead = nxt[:2] + (d_xy / n_xy * p.follow_stop_margin_m if n_xy > 1e-9 else 0.0)
+        free = all(grid.contains(c) and not occ[c] for c in (grid.cell_of(nxt[:2]), grid.cell_of(ahead)))
         v = np.zeros(3)  # feed-forward = the set-point's own motion: none when it is blocked (no overshoot)
-        if self._planner.grid.contains(cell) and not occ[cell]:
+        if free:
             if dt > 0.0:
                 v[:2] = (nxt[:2] - self._hold[:2]) / dt
             self._hold = nxt
