@@ -20,6 +20,7 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -120,14 +121,15 @@ def ldc2021_scenario(scenario: str | None, explicit: frozenset[str], options: di
 
 def print_sheet(rounds: list[dict[str, Any]], console: Console) -> None:
     """Print the LDC 2021 score sheet, one row per round."""
-    table = Table(title="LDC 2021 score sheet")
-    for col in ("seed", "score", "max", "landings", "picture [s]", "read", "crashed", "battery", "loc [cm]", "RTF"):
-        table.add_column(col, justify="right")
+    table = Table(title="LDC 2021 score sheet", box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    for col in ("seed", "score", "max", "landed", "pic s", "reward read", "crash", "batt", "loc cm", "RTF"):
+        table.add_column(col, justify="right", no_wrap=True)
     for r in rounds:
         pic = r.get("picture_time_s")
         table.add_row(str(r["seed"]), str(r["score"]), str(r["max_achievable"]),
                       f"{r['landings_valid']}/{r['landings_attempted']}", "-" if pic is None else f"{pic:.0f}",
-                      str(r.get("reward_read") or "-"), str(r["crashed"]), f"{100 * r['battery_used']:.0f} %",
+                      str(r.get("reward_read") or "-"), "yes" if r["crashed"] else "no",
+                      f"{100 * r['battery_used']:.0f}%",
                       f"{100 * (r.get('loc_rmse_horizontal_m') or math.nan):.1f}", f"{r['real_time_factor']:.1f}")
     console.print(table)
 
