@@ -36,13 +36,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from importlib import resources
-from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from uavgnc.io.named_files import builtin_names, read_named
 from uavgnc.sim.arena import ArenaSpec, BoxObstacle, FloorTexture, Light, Pad, Pole, SpecError
 from uavgnc.sim.content import CarrierSpec, GroundRobot, PtzSpec, WallMarker
 
@@ -67,32 +66,14 @@ def _fields(cls: type) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(f.name for f in fs), required
 
 
-def _arenas_dir() -> Traversable:
-    return resources.files("uavgnc") / "data" / "arenas"
-
-
 def builtin_arena_names() -> tuple[str, ...]:
     """Names of the built-in arena files (``ldc``, ``ldc2020``, ``ldc2021``, ``ldc2022``, ``flyart``)."""
-    return tuple(sorted(p.name[: -len(".yaml")] for p in _arenas_dir().iterdir() if p.name.endswith(".yaml")))
+    return builtin_names("arenas")
 
 
 def _resolve(path_or_name: str | os.PathLike[str], relative_to: Path | None = None) -> tuple[str, str]:
     """(source label, text) of an arena given as a file path or a built-in name."""
-    s = os.fspath(path_or_name)
-    looks_like_path = s.endswith((".yaml", ".yml")) or os.sep in s or "/" in s
-    if looks_like_path:
-        p = Path(s)
-        if not p.is_absolute() and relative_to is not None:
-            p = relative_to / p
-        try:
-            return str(p), p.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ArenaFileError(f"{p}: cannot read the arena file: {e.strerror or e}") from e
-    entry = _arenas_dir() / f"{s}.yaml"
-    if not entry.is_file():
-        raise ArenaFileError(f"unknown arena {s!r}; built-in arenas: {', '.join(builtin_arena_names())} "
-                             "(or give the path of a .yaml file)")
-    return str(entry), entry.read_text(encoding="utf-8")
+    return read_named(path_or_name, "arenas", "arena", ArenaFileError, relative_to)
 
 
 def _raw(path_or_name: str | os.PathLike[str], relative_to: Path | None, depth: int) -> tuple[str, dict[str, Any]]:

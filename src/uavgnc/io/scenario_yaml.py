@@ -34,8 +34,6 @@ import dataclasses
 import os
 import types
 import typing
-from importlib import resources
-from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +51,7 @@ from uavgnc.harness.scenario_run import (
     default_localization_params,
 )
 from uavgnc.io.arena_yaml import ArenaFileError, _check_keys, _mapping, load_arena
+from uavgnc.io.named_files import builtin_names, looks_like_path, read_named
 from uavgnc.sim.spec_checks import SpecError
 
 __all__ = ["Scenario", "ScenarioFileError", "dump_scenario", "list_scenarios", "load_scenario",
@@ -68,32 +67,14 @@ class ScenarioFileError(ValueError):
     value."""
 
 
-def _scenarios_dir() -> Traversable:
-    return resources.files("uavgnc") / "data" / "scenarios"
-
-
 def list_scenarios() -> tuple[str, ...]:
     """Names of the built-in scenario files."""
-    return tuple(sorted(p.name[: -len(".yaml")] for p in _scenarios_dir().iterdir() if p.name.endswith(".yaml")))
-
-
-def _is_path(s: str) -> bool:
-    return s.endswith((".yaml", ".yml")) or os.sep in s or "/" in s
+    return builtin_names("scenarios")
 
 
 def scenario_text(name_or_path: str | os.PathLike[str]) -> tuple[str, str]:
     """(source label, YAML text) of a scenario given as a file path or a built-in name."""
-    s = os.fspath(name_or_path)
-    if _is_path(s):
-        try:
-            return s, Path(s).read_text(encoding="utf-8")
-        except OSError as e:
-            raise ScenarioFileError(f"{s}: cannot read the scenario file: {e.strerror or e}") from e
-    entry = _scenarios_dir() / f"{s}.yaml"
-    if not entry.is_file():
-        raise ScenarioFileError(f"unknown scenario {s!r}; built-in scenarios: {', '.join(list_scenarios())} "
-                                "(or give the path of a .yaml file)")
-    return str(entry), entry.read_text(encoding="utf-8")
+    return read_named(name_or_path, "scenarios", "scenario", ScenarioFileError)
 
 
 def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
@@ -108,7 +89,7 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise ScenarioFileError(f"{source}: invalid YAML: {e}") from e
-    is_file = _is_path(os.fspath(name_or_path))
+    is_file = looks_like_path(os.fspath(name_or_path))
     return parse_scenario(data, source, Path(source).parent if is_file else None)
 
 
@@ -174,7 +155,7 @@ def _override(source: str, path: str, base: Any, data: dict[str, Any], skip: tup
 def _resolve_arena(source: str, arena: Any, relative_to: Path | None) -> str:
     if not isinstance(arena, str) or not arena:
         raise ScenarioFileError(f"{source}: arena must be a built-in arena name or a file path, got {arena!r}")
-    if _is_path(arena) and relative_to is not None and not Path(arena).is_absolute():
+    if looks_like_path(arena) and relative_to is not None and not Path(arena).is_absolute():
         arena = str(relative_to / arena)
     try:
         load_arena(arena)

@@ -27,11 +27,11 @@ from typing import Any
 
 import yaml
 
-from uavgnc.io.arena_yaml import ArenaFileError, _mapping, _resolve
+from uavgnc.io.arena_yaml import _mapping
+from uavgnc.io.named_files import read_named
 from uavgnc.sim.spec_checks import SpecError
 from uavgnc.sim.vehicles import (
     VehicleSpec,
-    builtin_vehicle_text,
     vehicle_from_mapping,
     vehicle_names,
     vehicle_to_mapping,
@@ -47,23 +47,9 @@ def list_vehicles() -> tuple[str, ...]:
     return vehicle_names()
 
 
-def _is_path(s: str) -> bool:
-    return s.endswith((".yaml", ".yml")) or os.sep in s or "/" in s
-
-
 def _source(name_or_path: str | os.PathLike[str]) -> tuple[str, str]:
     """(label, text) of a vehicle given as a built-in name or a file path."""
-    s = os.fspath(name_or_path)
-    if _is_path(s):
-        try:
-            return _resolve(s)  # the arena files' path rule and read
-        except ArenaFileError as e:
-            raise VehicleFileError(str(e).replace("arena file", "vehicle file")) from None
-    try:
-        return f"vehicle {s}", builtin_vehicle_text(s)
-    except KeyError:
-        raise VehicleFileError(f"unknown vehicle {s!r}; built-in vehicles: {', '.join(vehicle_names())} "
-                               "(or give the path of a .yaml vehicle file)") from None
+    return read_named(name_or_path, "vehicles", "vehicle", VehicleFileError, choices=vehicle_names())
 
 
 def parse_vehicle(data: Any, source: str = "<vehicle>") -> VehicleSpec:
