@@ -12,6 +12,7 @@ import pytest
 from uavgnc.harness.ldc2021_round import ROBOT_IDS, RoundError, draw_round, region_is_free, round_arena
 from uavgnc.harness.ldc2021_run import Ldc2021RunParams, build_ldc2021_round
 from uavgnc.io.arena_yaml import load_arena
+from uavgnc.mission.ldc2021 import Ldc2021Params
 
 
 @pytest.fixture(scope="module")
@@ -83,3 +84,17 @@ def test_shortened_round_on_an_arena_file_we_did_not_ship():
     assert sheet.score == 9
     (landing,) = sheet.landings
     assert landing.pad == "4" and max(map(abs, landing.offset_xy_m)) < 0.2  # ROG-2's feet lie 0.156 m from its centre
+
+
+def test_a_lost_localization_is_a_failsafe_landing_where_the_drone_is(arena):
+    """With the loss threshold set below the marker-map KF's σ in flight (≈ 0.06–0.11 m over a normal round;
+    the default 0.5 m), the mission declares the localization lost right after take-off and lands in place."""
+    logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
+    params = Ldc2021RunParams(duration_s=20.0, mission=Ldc2021Params(loc_lost_sigma_m=0.02))
+    built = build_ldc2021_round(arena, 0, params)
+    result, sheet, _ = built.fly()
+    states = [(t.state, t.reason) for t in built.mission.transitions]
+    assert states[-1][0] == "failsafe" and states[-1][1].startswith("localization lost"), states
+    assert not sheet.crashed
+    z = result.trace.arrays()["position"][:, 2]
+    assert z[-1] < z.max() - 0.5  # it came down

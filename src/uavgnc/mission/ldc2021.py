@@ -7,7 +7,8 @@ sent to the ground station) → sequence selection (``mission.sequencing``: the 
 under the remaining battery) → landing sequence (``mission.pad_landing``: go to the pad, align on its
 ArUco, land, disarm; re-arm and take off for the next) → end (disarmed on the last pad). Losing the intruder
 for ``lost_timeout_s`` re-enters the exploration around its last sighting; a pad that cannot be reached or
-landed on is skipped; a battery failsafe of the flight controller ends the mission. Every transition is
+landed on is skipped; a failsafe of the flight controller (low battery) or a lost localization (the map pose's
+horizontal 1σ above ``loc_lost_sigma_m``) ends the mission with a landing where it is. Every transition is
 published as a ``MissionState`` with its reason.
 
 The program runs in ``map`` as the inner program of ``mission.localization.MapFrameFlight`` (the marker-map KF
@@ -120,6 +121,8 @@ class Ldc2021Params:
     follow_speed_m_s: float = unit("m/s", 0.6, "largest speed of the following set-point")
     follow_stop_margin_m: float = unit("m", 0.3, "the following set-point stops this far before blocked cells "
                                        "(the drone's overshoot when it stops)")
+    loc_lost_sigma_m: float = unit("m", 0.5, "localization lost (failsafe: land here) when the map pose's "
+                                   "horizontal 1σ exceeds this: half a pad, more than the box clearance")
     yaw_rate_rad_s: float = unit("rad/s", 0.8, "largest rate of the yaw set-point: a yaw step of 150° (a leg "
                                  "that starts backwards) saturates the mixer and tumbles the drone")
     lost_timeout_s: float = unit("s", 4.0, "intruder unseen this long → exploration around its last sighting")
@@ -136,7 +139,18 @@ class Ldc2021Params:
         check_positive("Ldc2021Params", altitude_m=self.altitude_m, reading_altitude_m=self.reading_altitude_m,
                        v_max_m_s=self.v_max_m_s, a_max_m_s2=self.a_max_m_s2, search_period_s=self.search_period_s,
                        lost_timeout_s=self.lost_timeout_s, follow_speed_m_s=self.follow_speed_m_s,
-                       yaw_rate_rad_s=self.yaw_rate_rad_s)
+                       yaw_rate_rad_s=self.yaw_rate_rad_s, loc_lost_sigma_m=self.loc_lost_sigma_m)
+
+
+def _horizontal_sigma(odom: Odometry | None) -> float:
+    """The largest horizontal 1σ [m] of the map-frame pose (0 when the odometry carries no covariance)."""
+    cov = None if odom is None else odom.pose_covariance
+    if cov is None:
+        return 0.0
+    c = np.asarray(cov, float)[:2, :2]
+    if not np.all(np.isfinite(c)):
+        return math.inf
+    return math.sqrt(max(float(np.linalg.eigvalsh(c)[-1]), 0.0))
 
 
 _FOLLOW_DT_MAX_S = 0.1
@@ -262,6 +276,11 @@ class Ldc2021Mission(LaunchedMission):
         if status is not None and inputs.odometry is not None and status.failsafe \
                 and self.state not in (State.END, State.FAILSAFE):
             self._go(inputs.t_us, State.FAILSAFE, f"flight controller failsafe: {status.reason}")
+        sigma = _horizontal_sigma(inputs.odometry)
+        if sigma > self.p.loc_lost_sigma_m and status is not None and status.armed and not status.landed \
+                and self.state not in (State.TAKEOFF, State.END, State.FAILSAFE):
+            self._go(inputs.t_us, State.FAILSAFE, f"localization lost: horizontal 1-sigma {sigma:.2f} m > "
+                     f"{self.p.loc_lost_sigma_m:g} m; landing here")
 
     def begin(self, inputs: ProgramInputs) -> TrajectorySetpoint:
         t, odom = inputs.t_us, inputs.odometry
