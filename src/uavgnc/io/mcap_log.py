@@ -7,7 +7,10 @@ Usage::
         ...  # run
 
 Each datatype's schema is registered once; each topic gets one channel; every message is written with
-``log_time = publish_time = t_us · 1000`` ns (simulation time since the start of the run).
+``log_time = publish_time = t_us · 1000`` ns (simulation time since the start of the run). Payloads are
+serialised by the per-type encoders that ``io.cdr_encoder`` compiles from the schemas (the same bytes as
+``mcap_ros2``'s dynamic encoder, ≈ 20× faster); the file is written by ``mcap``'s writer with the ``ros2``
+profile, zstd-compressed chunks of 1 MiB and CRCs, as ``mcap_ros2.writer.Writer`` writes it.
 """
 
 from __future__ import annotations
@@ -17,10 +20,11 @@ from types import TracebackType
 from typing import IO, Any
 
 from mcap.reader import make_reader
-from mcap.records import Schema
+from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
+from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
-from mcap_ros2.writer import Writer
 
+from uavgnc.io.cdr_encoder import Encoder, compile_encoder
 from uavgnc.io.ros2_convert import to_ros2
 from uavgnc.io.ros2_msgdefs import msgdef
 
@@ -36,11 +40,14 @@ class McapLogger:
         self.path = Path(path)
         self._file: IO[bytes] = self.path.open("wb")
         try:
-            self._writer = Writer(self._file)
+            self._writer = Writer(self._file, chunk_size=1024 * 1024, compression=CompressionType.ZSTD,
+                                  enable_crcs=True)
+            self._writer.start(profile=Profile.ROS2, library="uavgnc")
         except BaseException:
             self._file.close()
             raise
-        self._schemas: dict[str, Schema] = {}
+        self._schemas: dict[str, tuple[int, Encoder]] = {}  # datatype → (schema id, its compiled encoder)
+        self._channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
         self._closed = False
 
@@ -54,10 +61,16 @@ class McapLogger:
         datatype, data = to_ros2(message)
         schema = self._schemas.get(datatype)
         if schema is None:
-            schema = self._writer.register_msgdef(datatype, msgdef(datatype))
+            text = msgdef(datatype)
+            schema = (self._writer.register_schema(datatype, SchemaEncoding.ROS2, text.encode()),
+                      compile_encoder(datatype, text))
             self._schemas[datatype] = schema
+        channel = self._channels.get(topic)
+        if channel is None:
+            channel = self._writer.register_channel(topic, MessageEncoding.CDR, schema[0])
+            self._channels[topic] = channel
         t_ns = t_us * 1000
-        self._writer.write_message(topic, schema, data, log_time=t_ns, publish_time=t_ns)
+        self._writer.add_message(channel, log_time=t_ns, data=schema[1](data), publish_time=t_ns)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     @property
