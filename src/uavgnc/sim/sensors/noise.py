@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from uavgnc.core.noise_models import avar_gauss_markov, avar_random_walk, avar_white, gauss_markov_discrete, van_loan
 from uavgnc.core.params import check_non_negative, check_positive, unit
@@ -116,6 +115,8 @@ class GaussMarkov:
     def sample_path(self, n_steps: int, dt: float, rng: np.random.Generator) -> Array:
         phi, var = gauss_markov_discrete(1.0, self.t_corr_s, dt)
         w = rng.standard_normal((n_steps, *self.psd.shape)) * np.sqrt(var * self.psd)
+        from scipy.signal import lfilter  # here, not at the top: scipy.signal costs 1.3 s of start-up (issue 13)
+
         path = lfilter([1.0], [1.0, -phi], w, axis=0, zi=(phi * self.value)[None, :])[0]
         self.value = path[-1].copy()
         return path
@@ -207,6 +208,8 @@ class VoErrorModel:
         p = self.params
         phi, var_b = gauss_markov_discrete(p.gm_q_b_m2_s, p.gm_t_b_s, dt)
         w = rng.standard_normal((n_steps, 3, self.n_axes))
+        from scipy.signal import lfilter  # as in GaussMarkov.sample_path
+
         zb = lfilter([1.0], [1.0, -phi], math.sqrt(var_b) * w[:, 0], axis=0, zi=(phi * self.z_b)[None, :])[0]
         zk = self.z_k + np.cumsum(math.sqrt(p.rrw_k2_m2_s * dt) * w[:, 1], axis=0)
         self.z_b, self.z_k = zb[-1].copy(), zk[-1].copy()
