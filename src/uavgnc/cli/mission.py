@@ -34,7 +34,6 @@ from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams, build_
 from uavgnc.harness.scenario_run import Ldc2021Rounds, Scenario, ldc2021_run_params, round_seeds
 from uavgnc.io.arena_yaml import ArenaFileError, load_arena
 from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.mission_report import write_round_report
 from uavgnc.io.run_folder import RunFolder
 from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario
 
@@ -71,6 +70,8 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
     maps = [("P_map at the start", m.P_initial, ext)]
     if m.P_found is not None:
         maps.append(("P_map when the intruder was found", m.P_found, ext))
+    from uavgnc.io.mission_report import write_round_report  # matplotlib: 0.45 s, only when a report is written
+
     write_round_report(run_dir.path / "report.html", metrics, result.trace.arrays(),
                        [(0.0, "takeoff"), *((t.t_us * 1e-6, t.state) for t in m.transitions)], _world(built),
                        maps, m.robot_sightings, m.intruder_track)
