@@ -452,8 +452,10 @@ class Ldc2021Mission(LaunchedMission):
             self._go(t, State.EXPLORATION, "intruder lost")
             self._start_leg(t, here, self.search.best_waypoint(here), p.altitude_m)
             return CompanionOutputs(setpoint=self._leg.setpoint(t))
-        self.tracker.predict(t)
-        target = self.tracker.position
+        # the track extrapolated to now without moving the filter's time: the cameras' detections arrive one
+        # latency after their capture, and a filter predicted to now would drop every one of them as out of order
+        ahead_s = max(0.0, us_to_seconds(t - self.tracker.t_us)) if self.tracker.t_us is not None else 0.0
+        target = self.tracker.position + self.tracker.velocity * ahead_s
         self.intruder_track.append((us_to_seconds(t), float(target[0]), float(target[1])))
         far = float(np.linalg.norm(target[:2] - here[:2])) > p.approach_m
         # the follow set-point moves at most follow_speed × dt; dt capped so a new tracking episode starts still
