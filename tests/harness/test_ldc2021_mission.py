@@ -87,8 +87,8 @@ def test_shortened_round_on_an_arena_file_we_did_not_ship():
 
 
 def test_a_lost_localization_is_a_failsafe_landing_where_the_drone_is(arena):
-    """With the loss threshold set below the marker-map KF's σ in flight (≈ 0.06–0.11 m over a normal round;
-    the default 0.5 m), the mission declares the localization lost right after take-off and lands in place."""
+    """With the loss threshold set below the marker-map KF's σ in flight (≈ 0.06–0.54 m over normal rounds;
+    the default 1.0 m), the mission declares the localization lost right after take-off and lands in place."""
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     params = Ldc2021RunParams(duration_s=20.0, mission=Ldc2021Params(loc_lost_sigma_m=0.02))
     built = build_ldc2021_round(arena, 0, params)

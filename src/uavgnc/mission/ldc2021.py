@@ -121,8 +121,9 @@ class Ldc2021Params:
     follow_speed_m_s: float = unit("m/s", 0.6, "largest speed of the following set-point")
     follow_stop_margin_m: float = unit("m", 0.3, "the following set-point stops this far before blocked cells "
                                        "(the drone's overshoot when it stops)")
-    loc_lost_sigma_m: float = unit("m", 0.5, "localization lost (failsafe: land here) when the map pose's "
-                                   "horizontal 1σ exceeds this: half a pad, more than the box clearance")
+    loc_lost_sigma_m: float = unit("m", 1.0, "localization lost (failsafe: land here) when the map pose's "
+                                   "horizontal 1σ exceeds this: a pad's side (flights reach 0.54 m near the "
+                                   "black wall and still land)")
     yaw_rate_rad_s: float = unit("rad/s", 0.8, "largest rate of the yaw set-point: a yaw step of 150° (a leg "
                                  "that starts backwards) saturates the mixer and tumbles the drone")
     lost_timeout_s: float = unit("s", 4.0, "intruder unseen this long → exploration around its last sighting")
