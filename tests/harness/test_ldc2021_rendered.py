@@ -25,7 +25,7 @@ from uavgnc.harness.localization_run import LocalizationRunParams, build_marker_
 from uavgnc.harness.reward_camera import READING_TOPIC
 from uavgnc.harness.sensing import SensorRig
 from uavgnc.io.arena_yaml import load_arena
-from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
+from uavgnc.mission.companion import ProgramSequence
 from uavgnc.mission.pad_landing import LandingPad, PadLanding, Relaunch
 from uavgnc.sim.camera_specs import vehicle_cameras
 from uavgnc.sim.vehicles import vehicle_spec
@@ -94,27 +94,6 @@ def test_the_reward_string_is_read_from_rendered_down_camera_frames(seed):
             loop.sensors.close()
 
 
-class _Chain:
-    """The sub-programs in turn (the simplest mission state machine)."""
-
-    def __init__(self, programs):
-        self.programs, self.index = list(programs), 0
-        self.subscriptions = tuple(dict.fromkeys(t for p in programs for t in getattr(p, "subscriptions", ())))
-
-    @property
-    def finished(self):
-        return self.index >= len(self.programs) or any(p.failed for p in self.programs)
-
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        while self.index < len(self.programs):
-            program = self.programs[self.index]
-            out = program.step(inputs)
-            if not program.done or out.commands or out.setpoint is not None:
-                return out
-            self.index += 1
-        return CompanionOutputs()
-
-
 def test_lands_on_pad_5_from_rendered_down_camera_detections():
     """ROG-2 rests on the floor 1 m from pad 5 (−1.2, 1.0) of the LDC 2021 arena, takes off to 1.5 m (the pad
     in the down camera's view), and the pad-landing program aligns on the marker found by OpenCV's ArUco
@@ -135,7 +114,7 @@ def test_lands_on_pad_5_from_rendered_down_camera_detections():
                          rest_height_m=-vehicle_spec("rog2").layout().foot_bottom_z)
     params = LocalizationRunParams(vehicle="rog2", duration_s=30.0, seed=0, perception="rendered",
                                    rendered_cameras=("down",))
-    run = build_marker_localization_run(arena, params, _Chain([Relaunch(1.5), landing]))
+    run = build_marker_localization_run(arena, params, ProgramSequence([Relaunch(1.5), landing]))
     rig = run.loop.sensors
     assert rig is not None and rig.rendered_detection_cameras == ("down",)
     observer = Ldc2021Observer(run.loop, pads_from_arena(arena), "1234567890",

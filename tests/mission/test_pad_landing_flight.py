@@ -16,7 +16,7 @@ import pytest
 from uavgnc.harness.localization_run import LocalizationRunParams, build_marker_localization_run, camera_extrinsics
 from uavgnc.harness.sensing import SensorRig
 from uavgnc.io.arena_yaml import load_arena
-from uavgnc.mission.companion import CompanionInputs, CompanionOutputs
+from uavgnc.mission.companion import CompanionInputs, ProgramSequence
 from uavgnc.mission.pad_landing import LandingPad, PadLanding, Relaunch
 from uavgnc.sim.arena import ArenaSpec
 from uavgnc.sim.camera_specs import vehicle_cameras
@@ -28,30 +28,6 @@ def _quiet_filters():
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     yield
     logging.getLogger("uavgnc.nav").setLevel(logging.NOTSET)
-
-
-class _Chain:
-    """The sub-programs in turn (a mission state machine's simplest form); ``probe(index, inputs)`` is called at
-    every step (the test reads the ground truth there)."""
-
-    def __init__(self, programs, probe=None):
-        self.programs, self.index, self.probe = list(programs), 0, probe
-        self.subscriptions = tuple(dict.fromkeys(t for p in programs for t in getattr(p, "subscriptions", ())))
-
-    @property
-    def finished(self):
-        return self.index >= len(self.programs) or any(p.failed for p in self.programs)
-
-    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
-        while self.index < len(self.programs):
-            if self.probe is not None:
-                self.probe(self.index, inputs)
-            program = self.programs[self.index]
-            out = program.step(inputs)
-            if not program.done or out.commands or out.setpoint is not None:
-                return out
-            self.index += 1
-        return CompanionOutputs()
 
 
 def _pad(arena: ArenaSpec, name: str) -> LandingPad:
@@ -108,7 +84,7 @@ def test_take_off_from_pad_1_and_land_on_floor_pad_4():
     arena = load_arena("ldc")
     landing = _landing(arena, "4", 1.5)
     run = build_marker_localization_run(arena, LocalizationRunParams(vehicle="rog2", duration_s=40.0),
-                                        _Chain([Relaunch(1.0), landing]))
+                                        ProgramSequence([Relaunch(1.0), landing]))
     result = run.run()
     assert not result.crashed
     assert landing.done, landing.reason
@@ -146,7 +122,7 @@ def test_land_on_pad_10_on_the_two_metre_box_and_take_off_again():
                         position=np.array(sim.ground_truth().position))
 
     run = build_marker_localization_run(arena, LocalizationRunParams(vehicle="rog2", duration_s=40.0),
-                                        _Chain([Relaunch(1.0), landing, relaunch], probe))
+                                        ProgramSequence([Relaunch(1.0), landing, relaunch], probe))
     result = run.run()
     assert not result.crashed
     assert landing.done and relaunch.done, (landing.reason, relaunch.reason)

@@ -9,6 +9,7 @@ attribute; the harness delivers what was published on them since the previous st
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -61,3 +62,29 @@ class Companion(Protocol):
 
     @property
     def finished(self) -> bool: ...
+
+
+class ProgramSequence:
+    """Companion programs flown one after the other (the simplest mission state machine), e.g. a take-off from
+    a pad then a vision landing on another: each program runs until it is ``done`` and sends nothing more; the
+    sequence is finished when the last is done or any has ``failed``. ``probe(index, inputs)``, if given, sees
+    every step (a test reads the ground truth there)."""
+
+    def __init__(self, programs: Sequence[Any], probe: Callable[[int, CompanionInputs], None] | None = None) -> None:
+        self.programs, self.index, self.probe = list(programs), 0, probe
+        self.subscriptions = tuple(dict.fromkeys(t for p in programs for t in getattr(p, "subscriptions", ())))
+
+    @property
+    def finished(self) -> bool:
+        return self.index >= len(self.programs) or any(p.failed for p in self.programs)
+
+    def step(self, inputs: CompanionInputs) -> CompanionOutputs:
+        while self.index < len(self.programs):
+            if self.probe is not None:
+                self.probe(self.index, inputs)
+            program = self.programs[self.index]
+            out = program.step(inputs)
+            if not program.done or out.commands or out.setpoint is not None:
+                return out
+            self.index += 1
+        return CompanionOutputs()
