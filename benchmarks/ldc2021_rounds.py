@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import sys
 import time
@@ -39,13 +40,10 @@ def fly_one(arena: str, seed: int) -> dict:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     t0 = time.perf_counter()
-    _, sheet, metrics = build_ldc2021_round(load_arena(arena), seed, Ldc2021RunParams()).fly()
-    keys = ("score", "max_achievable", "landings_attempted", "landings_valid", "crashed", "picture_readable",
-            "picture_time_s", "reward_true", "reward_read", "sequence", "battery_used", "duration_s",
-            "loc_rmse_horizontal_m", "real_time_factor")
-    out = {k: metrics.get(k) for k in keys}
-    out["landing_offsets_m"] = [None if rec.offset_xy_m is None else round(float(sum(v * v for v in rec.offset_xy_m))
-                                                                            ** 0.5, 4) for rec in sheet.landings]
+    _, sheet, _ = build_ldc2021_round(load_arena(arena), seed, Ldc2021RunParams()).fly()
+    out = {k: v for k, v in sheet.to_dict().items() if k != "landings"}  # the score sheet's figures
+    out["landing_offsets_m"] = [None if rec.offset_xy_m is None else round(math.hypot(*rec.offset_xy_m), 4)
+                                for rec in sheet.landings]
     return {"arena": arena, "seed": seed, "wall_s": time.perf_counter() - t0, **out}
 
 

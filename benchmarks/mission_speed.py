@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import logging
 import os
@@ -66,8 +67,6 @@ def round_rtf(duration_s: float, log: bool, profile: bool = False) -> tuple[floa
 
 def localization_rtf(duration_s: float) -> float:
     """RTF of the ldc2021 localization flight (its built-in scenario) with the MCAP log."""
-    import dataclasses
-
     s = load_scenario("ldc2021-localization")
     s = dataclasses.replace(s, mission=dataclasses.replace(
         s.mission, params=dataclasses.replace(s.mission.params, duration_s=duration_s)))

@@ -277,9 +277,9 @@ class Ldc2021Mission(LaunchedMission):
         if status is not None and inputs.odometry is not None and status.failsafe \
                 and self.state not in (State.END, State.FAILSAFE):
             self._go(inputs.t_us, State.FAILSAFE, f"flight controller failsafe: {status.reason}")
-        sigma = _horizontal_sigma(inputs.odometry)
-        if sigma > self.p.loc_lost_sigma_m and status is not None and status.armed and not status.landed \
-                and self.state not in (State.TAKEOFF, State.END, State.FAILSAFE):
+        airborne = status is not None and status.armed and not status.landed
+        if airborne and self.state not in (State.TAKEOFF, State.END, State.FAILSAFE) \
+                and (sigma := _horizontal_sigma(inputs.odometry)) > self.p.loc_lost_sigma_m:
             self._go(inputs.t_us, State.FAILSAFE, f"localization lost: horizontal 1-sigma {sigma:.2f} m > "
                      f"{self.p.loc_lost_sigma_m:g} m; landing here")
 
