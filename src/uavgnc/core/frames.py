@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uavgnc.core.rotations import Mat3, Quat, Vec3, quat_mul, rotmat_to_quat
+from uavgnc.core.rotations import Mat3, Quat, Vec3, quat_mul_floats, rotmat_to_quat
 
 # R_NED_ENU: maps ENU components to NED components (swap x/y, negate z). It is its own inverse.
 R_NED_ENU: Mat3 = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -25,23 +25,24 @@ for _m in (R_NED_ENU, R_FLU_FRD, R_FLU_OPT):
 _Q_NED_ENU: Quat = rotmat_to_quat(R_NED_ENU)
 _Q_FLU_FRD: Quat = rotmat_to_quat(R_FLU_FRD)
 _Q_FLU_OPT: Quat = rotmat_to_quat(R_FLU_OPT)
+_QT_NED_ENU, _QT_FLU_FRD, _QT_FLU_OPT = (tuple(q.tolist()) for q in (_Q_NED_ENU, _Q_FLU_FRD, _Q_FLU_OPT))
 
 
 def enu_to_ned(v: ArrayLike) -> Vec3:
     """Vector components ENU → NED: ``(e, n, u) → (n, e, -u)``."""
-    e, n, u = np.asarray(v, dtype=float)
+    e, n, u = np.asarray(v, dtype=float).tolist()
     return np.array([n, e, -u])
 
 
 def ned_to_enu(v: ArrayLike) -> Vec3:
     """Vector components NED → ENU: ``(n, e, d) → (e, n, -d)``."""
-    n, e, d = np.asarray(v, dtype=float)
+    n, e, d = np.asarray(v, dtype=float).tolist()
     return np.array([e, n, -d])
 
 
 def flu_to_frd(v: ArrayLike) -> Vec3:
     """Body vector components FLU → FRD: ``(x, y, z) → (x, -y, -z)``."""
-    x, y, z = np.asarray(v, dtype=float)
+    x, y, z = np.asarray(v, dtype=float).tolist()
     return np.array([x, -y, -z])
 
 
@@ -62,15 +63,16 @@ def flu_to_optical(v: ArrayLike) -> Vec3:
 
 def quat_enu_flu_to_ned_frd(q_enu_flu: ArrayLike) -> Quat:
     """Attitude of an FLU body in ENU → attitude of the FRD body in NED: ``q_NED_ENU ⊗ q ⊗ q_FLU_FRD``."""
-    return quat_mul(quat_mul(_Q_NED_ENU, q_enu_flu), _Q_FLU_FRD)
+    q = np.asarray(q_enu_flu, dtype=float).tolist()
+    return np.array(quat_mul_floats(quat_mul_floats(_QT_NED_ENU, q), _QT_FLU_FRD))
 
 
 def quat_ned_frd_to_enu_flu(q_ned_frd: ArrayLike) -> Quat:
     """Attitude of an FRD body in NED → attitude of the FLU body in ENU (inverse of the above)."""
-    # Both fixed rotations are 180° turns, hence their own inverses.
-    return quat_mul(quat_mul(_Q_NED_ENU, q_ned_frd), _Q_FLU_FRD)
+    # Both fixed rotations are 180° turns, hence their own inverses: the same product.
+    return quat_enu_flu_to_ned_frd(q_ned_frd)
 
 
 def quat_body_to_optical(q_w_flu: ArrayLike) -> Quat:
     """Attitude of a camera's optical frame given the attitude of its FLU mount: ``q_W_FLU ⊗ q_FLU_OPT``."""
-    return quat_mul(q_w_flu, _Q_FLU_OPT)
+    return np.array(quat_mul_floats(np.asarray(q_w_flu, dtype=float).tolist(), _QT_FLU_OPT))

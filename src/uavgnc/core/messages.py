@@ -68,6 +68,23 @@ class Odometry(Message):
         object.__setattr__(self, "linear_velocity_body", _ro(self.linear_velocity_body, 3))
         object.__setattr__(self, "angular_velocity_body", _ro(self.angular_velocity_body, 3))
 
+    @classmethod
+    def from_state(cls, t_us: int, state: ArrayLike, frame_id: str = "map", child_frame_id: str = "base_link",
+                   pose_covariance: ArrayLike | None = None) -> Odometry:
+        """The odometry of a 13-vector (position, orientation w x y z, body linear and angular velocity) in one
+        read-only copy whose views are the fields: the cheap constructor of the control-rate paths (the same
+        values as ``Odometry(t_us, state[0:3], state[3:7], state[7:10], state[10:13], ...)``)."""
+        buf = np.array(state, dtype=float)
+        if buf.shape != (13,):
+            raise ValueError(f"Odometry.from_state needs 13 values, got shape {buf.shape}")
+        buf.setflags(write=False)
+        msg = object.__new__(cls)
+        msg.__dict__.update(t_us=t_us, position=buf[0:3], orientation=buf[3:7], linear_velocity_body=buf[7:10],
+                            angular_velocity_body=buf[10:13], frame_id=frame_id, child_frame_id=child_frame_id,
+                            pose_covariance=None if pose_covariance is None else _ro(pose_covariance).reshape(6, 6),
+                            twist_covariance=None)
+        return msg
+
     @property
     def velocity_world(self) -> Array:
         return quat_rotate(self.orientation, self.linear_velocity_body)

@@ -18,8 +18,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm
-from scipy.special import sici
 
 Array = NDArray[np.float64]
 
@@ -54,6 +52,8 @@ def avar_bias_instability(tau: ArrayLike, b: float, f0: float) -> Array:
     """AVAR of bias instability of coefficient ``b`` and cut-off ``f0`` [Hz] (eq. 3.11–3.13):
     ``(2B²/π)[ln 2 − sin³x (sin x + 4x cos x)/(2x²) + Ci(2x) − Ci(4x)]``, ``x = π f0 τ``; it tends to
     ``(0.664 B)²`` for ``τ ≫ 1/f0`` (eq. 3.14)."""
+    from scipy.special import sici  # imported here: the sensors import this module at start-up (issue 13)
+
     x = math.pi * f0 * np.asarray(tau, dtype=float)
     _, ci2 = sici(2.0 * x)
     _, ci4 = sici(4.0 * x)
@@ -70,6 +70,8 @@ def gauss_markov_discrete(psd: float, t_corr_s: float, dt: float) -> tuple[float
 def van_loan(A: ArrayLike, GQGt: ArrayLike, dt: float) -> tuple[Array, Array]:
     """``(A_d, Q_d)`` of ``ẋ = A x + G w`` over ``dt`` (eq. 3.26–3.27) by Van Loan's matrix exponential:
     ``expm([[−A, GQGᵀ], [0, Aᵀ]] dt) = [[·, A_d⁻¹ Q_d], [0, A_dᵀ]]``."""
+    from scipy.linalg import expm  # imported here: the sensors import this module at start-up (issue 13)
+
     A = np.atleast_2d(np.asarray(A, dtype=float))
     n = A.shape[0]
     M = np.zeros((2 * n, 2 * n))

@@ -10,6 +10,7 @@ All functions are pure and accept a single quaternion/vector (shape (4,) / (3,))
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,8 +28,17 @@ _SMALL_ANGLE = 1e-8
 
 def skew(v: ArrayLike) -> Mat3:
     """Cross-product matrix ``[v]×`` such that ``[v]× u = v × u`` (eq. 1.19)."""
-    x, y, z = np.asarray(v, dtype=float)
+    x, y, z = np.asarray(v, dtype=float).tolist()
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def cross(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """``a × b`` over the last axis of (broadcast) arrays of 3-vectors: ``np.cross``'s products and differences
+    in its order (bit-identical, tested), without its axis handling's cost (≈ 10× slower for small arrays)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
 
 
 def quat_normalize(q: ArrayLike) -> Quat:
@@ -42,27 +52,42 @@ def quat_normalize(q: ArrayLike) -> Quat:
 
 def quat_conj(q: ArrayLike) -> Quat:
     """Conjugate ``q* = [q_w, -q_v]`` (eq. 1.22); the inverse of a unit quaternion."""
-    w, x, y, z = np.asarray(q, dtype=float)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
     return np.array([w, -x, -y, -z])
 
 
 def quat_mul(p: ArrayLike, q: ArrayLike) -> Quat:
     """Hamilton product ``p ⊗ q`` (eq. 1.21): ``q_AC = q_AB ⊗ q_BC``."""
-    pw, px, py, pz = np.asarray(p, dtype=float)
-    qw, qx, qy, qz = np.asarray(q, dtype=float)
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
+    return np.array(quat_mul_floats(np.asarray(p, dtype=float).tolist(), np.asarray(q, dtype=float).tolist()))
+
+
+def quat_mul_floats(p: Sequence[float], q: Sequence[float]) -> tuple[float, float, float, float]:
+    """``quat_mul`` on plain floats (``quat_mul`` is this wrapped in arrays): for control-rate paths, where
+    numpy's per-call overhead dwarfs 4-vector arithmetic."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (
+        pw * qw - px * qx - py * qy - pz * qz,
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
     )
+
+
+def quat_rotate_floats(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """``quat_rotate`` on plain floats (``quat_rotate`` is this wrapped in arrays)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 q_v × v ; v' = v + w t + q_v × t  (scalar arithmetic: np.cross is slow for one vector)
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
 
 
 def quat_to_rotmat(q: ArrayLike) -> Mat3:
     """Rotation matrix ``R{q}`` of a unit quaternion (eq. 1.17)."""
-    w, x, y, z = np.asarray(q, dtype=float)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
     return np.array(
         [
             [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -94,15 +119,7 @@ def rotmat_to_quat(R: ArrayLike) -> Quat:
 
 def quat_rotate(q: ArrayLike, v: ArrayLike) -> Vec3:
     """Rotate vector ``v`` by ``q``: ``q ⊗ [0, v] ⊗ q*`` (eq. 1.20), computed without forming R."""
-    w, x, y, z = np.asarray(q, dtype=float)
-    vx, vy, vz = np.asarray(v, dtype=float)
-    # t = 2 q_v × v ; v' = v + w t + q_v × t  (scalar arithmetic: np.cross is slow for one vector)
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return np.array(
-        [vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)]
-    )
+    return np.array(quat_rotate_floats(np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()))
 
 
 def quat_exp(rotvec: ArrayLike) -> Quat:
@@ -132,7 +149,7 @@ def omega_matrix(omega: ArrayLike) -> NDArray[np.float64]:
 
     Note: this is the matrix of the right product ``q ⊗ [0, ω]``, as eq. 1.23 requires.
     """
-    wx, wy, wz = np.asarray(omega, dtype=float)
+    wx, wy, wz = np.asarray(omega, dtype=float).tolist()
     return np.array(
         [
             [0.0, -wx, -wy, -wz],
@@ -213,7 +230,7 @@ def quat_to_euler(q: ArrayLike) -> tuple[float, float, float]:
 
 def yaw_of_quat(q: ArrayLike) -> float:
     """Heading ψ [rad] of a unit quaternion: the Z-Y-X yaw, ``atan2(r21, r11)`` (eq. 1.13)."""
-    w, x, y, z = np.asarray(q, dtype=float)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
     return math.atan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
 
 
