@@ -15,9 +15,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from uavgnc.core.airframe import GRAVITY_M_S2, AirframeGeometry
 from uavgnc.core.messages import AttitudeSetpoint, TrajectorySetpoint
+from uavgnc.core.rotations import quat_mul_floats as _qmul
 from uavgnc.core.rotations import rotmat_to_quat, wrap_angle
 from uavgnc.fcu.control.allocation import AllocationParams
-from uavgnc.fcu.control.attitude import AttitudeControlParams, _body_z, _qmul, _quat_between
+from uavgnc.fcu.control.attitude import AttitudeControlParams, _body_z, _quat_between
 from uavgnc.fcu.control.position import PositionControlParams
 from uavgnc.fcu.control.rate import RateControlParams
 

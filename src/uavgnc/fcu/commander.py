@@ -87,10 +87,9 @@ class CommanderParams:
 
 def setpoint_problem(sp: TrajectorySetpoint) -> str:
     """Why ``sp`` cannot be tracked ('' if it can): every axis needs a position, velocity or acceleration."""
-    fields = (sp.position, sp.velocity, sp.acceleration)
-    for f in fields:
-        if np.isinf(f).any():
-            return "set-point has infinite values"
+    fields = (sp.position.tolist(), sp.velocity.tolist(), sp.acceleration.tolist())
+    if any(math.isinf(v) for f in fields for v in f):
+        return "set-point has infinite values"
     if math.isinf(sp.yaw) or math.isinf(sp.yaw_rate):
         return "set-point has an infinite yaw or yaw rate"
     for i, axis in enumerate("xyz"):

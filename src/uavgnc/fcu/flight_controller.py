@@ -43,7 +43,7 @@ from uavgnc.core.messages import (
     VehicleStatus,
 )
 from uavgnc.core.params import check_positive, unit
-from uavgnc.core.rotations import yaw_of_quat
+from uavgnc.core.rotations import quat_rotate_floats, yaw_of_quat
 from uavgnc.fcu.commander import Commander, CommanderParams
 from uavgnc.fcu.control.allocation import AllocationParams, AllocationResult, ControlAllocator
 from uavgnc.fcu.control.attitude import AttitudeController, AttitudeControlParams
@@ -105,16 +105,6 @@ class FlightControllerParams:
     @property
     def hover_thrust_n(self) -> float:
         return self.mass_kg * GRAVITY_M_S2
-
-
-def _rotate(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """``q ⊗ [0, v] ⊗ q*`` (eq. 1.20), the arithmetic of ``core.rotations.quat_rotate`` on plain floats."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
 
 
 class FlightController:
@@ -272,7 +262,7 @@ class FlightController:
             return self._on_ground(t_us, self._idle, None)
         q = tuple(est.orientation.tolist())
         w = tuple(est.angular_velocity_body.tolist())
-        vel = _rotate(q, est.linear_velocity_body.tolist())  # Odometry.velocity_world
+        vel = quat_rotate_floats(q, est.linear_velocity_body.tolist())  # Odometry.velocity_world
         if mode is FlightMode.ARMED:
             self._traj_sp = None
             p = self.params

@@ -9,11 +9,14 @@ ROG-1 (no downward range finder), the barometer on ANT-X/CARRIER-1.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from uavgnc.fcu.estimator.ekf2 import Ekf2
 from uavgnc.fcu.estimator.ekf2_params import Ekf2Params, MagMode
 from uavgnc.harness.sensing import SensorRig
 from uavgnc.sim.sensors.suite import SensorTopics
+
+if TYPE_CHECKING:
+    from uavgnc.fcu.estimator.ekf2 import Ekf2
 
 #: Sensor topics the flight controller's estimator subscribes to (the rest is for the companion).
 FCU_SENSOR_TOPICS = (SensorTopics.IMU, SensorTopics.BARO, SensorTopics.MAG, SensorTopics.VO,
@@ -46,4 +49,6 @@ def ekf2_for(rig: SensorRig, height_source: str | None = None, range_fallback: b
     mag = MagMode.HEADING if config.mag is not None else MagMode.NONE
     params = Ekf2Params(mag_mode=mag, range_offset_m=float(rig.suite.altimeter_mount[2]),
                         height_fallback_s=Ekf2Params.height_fallback_s if range_fallback else math.inf)
+    from uavgnc.fcu.estimator.ekf2 import Ekf2  # numba kernels: loaded only by runs that fly on EKF2 (start-up)
+
     return Ekf2(params, height_source=height)

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavgnc.core.params import check_positive, unit
+from uavgnc.core.rotations import quat_mul_floats
 
 
 @dataclass(frozen=True)
@@ -53,17 +54,6 @@ class AttitudeControlParams:
         )
         if self.yaw_weight > 1.0:
             raise ValueError(f"{type(self).__name__}.yaw_weight must be in (0, 1], got {self.yaw_weight!r}")
-
-
-def _qmul(p: tuple[float, ...], q: tuple[float, ...]) -> tuple[float, float, float, float]:
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return (
-        pw * qw - px * qx - py * qy - pz * qz,
-        pw * qx + px * qw + py * qz - pz * qy,
-        pw * qy - px * qz + py * qw + pz * qx,
-        pw * qz + px * qy - py * qx + pz * qw,
-    )
 
 
 def _clamp(x: float, limit: float) -> float:
@@ -118,13 +108,13 @@ class AttitudeController:
         red = _quat_between(_body_z(q), _body_z(qd))
         if abs(red[1]) > 1.0 - 1e-5 or abs(red[2]) > 1.0 - 1e-5:
             return qd  # thrust axis to be flipped: the reduced attitude is ill-defined, use the full one
-        qd_red = _qmul(red, q)
-        mix = _qmul((qd_red[0], -qd_red[1], -qd_red[2], -qd_red[3]), qd)
+        qd_red = quat_mul_floats(red, q)
+        mix = quat_mul_floats((qd_red[0], -qd_red[1], -qd_red[2], -qd_red[3]), qd)
         if mix[0] < 0.0:
             mix = (-mix[0], -mix[1], -mix[2], -mix[3])
         mw, mz = min(max(mix[0], -1.0), 1.0), min(max(mix[3], -1.0), 1.0)
         w = self.params.yaw_weight
-        return _qmul(qd_red, (math.cos(w * math.acos(mw)), 0.0, 0.0, math.sin(w * math.asin(mz))))
+        return quat_mul_floats(qd_red, (math.cos(w * math.acos(mw)), 0.0, 0.0, math.sin(w * math.asin(mz))))
 
     def rate_setpoint(
         self,
@@ -136,7 +126,7 @@ class AttitudeController:
         qh, q0 = attitude, attitude_setpoint
         if self._weighted:
             q0 = self._yaw_weighted(qh, q0)
-        qe = _qmul((qh[0], -qh[1], -qh[2], -qh[3]), q0)  # eq. 1.54
+        qe = quat_mul_floats((qh[0], -qh[1], -qh[2], -qh[3]), q0)  # eq. 1.54
         self._qe = qe
         sgn = 1.0 if qe[0] >= 0.0 else -1.0  # sgn(0) = +1
         kx, ky, kz = self._gain
@@ -145,7 +135,7 @@ class AttitudeController:
             fx, fy, fz = rate_feedforward
             if fx != 0.0 or fy != 0.0 or fz != 0.0:
                 # ω_ff in the current body frame: R{q_e} ω_ff (q_e = q_B,B0).
-                t = _qmul(_qmul(qe, (0.0, fx, fy, fz)), (qe[0], -qe[1], -qe[2], -qe[3]))
+                t = quat_mul_floats(quat_mul_floats(qe, (0.0, fx, fy, fz)), (qe[0], -qe[1], -qe[2], -qe[3]))
                 ox, oy, oz = ox + t[1], oy + t[2], oz + t[3]
         lx, ly, lz = self._lim
         return _clamp(ox, lx), _clamp(oy, ly), _clamp(oz, lz)

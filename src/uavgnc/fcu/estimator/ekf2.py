@@ -57,6 +57,7 @@ _STALE_IMU_US = 500_000
 _POS_ENU_ORDER = [P_IDX.start + 1, P_IDX.start, P_IDX.start + 2]
 _POS_COV_ENU_IX = np.ix_(_POS_ENU_ORDER, _POS_ENU_ORDER)
 _POS_COV_ENU_SIGN = np.array([[1.0, 1.0, -1.0], [1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]])
+_ROT_COV_FLU_SIGN = np.outer(np.diag(frames.R_FLU_FRD), np.diag(frames.R_FLU_FRD))  # FRD → FLU covariance signs
 
 
 class Ekf2:
@@ -163,12 +164,11 @@ class Ekf2:
         pose_cov[:3, :3] = P[_POS_COV_ENU_IX] * _POS_COV_ENU_SIGN  # NED → ENU variances
         J = 4.0 * quat_rotvec_jacobian(s.q)  # body rotation error from the quaternion error
         rot = J.T @ P[Q_IDX, Q_IDX] @ J
-        pose_cov[3:, 3:] = frames.R_FLU_FRD @ rot @ frames.R_FLU_FRD.T
-        return Odometry(t_us=s.t_us, position=frames.ned_to_enu(s.p),
-                        orientation=frames.quat_ned_frd_to_enu_flu(s.q),
-                        linear_velocity_body=frames.frd_to_flu(R.T @ s.v),
-                        angular_velocity_body=frames.frd_to_flu(s.rate), pose_covariance=pose_cov,
-                        frame_id="odom")
+        pose_cov[3:, 3:] = rot * _ROT_COV_FLU_SIGN  # R_FLU_FRD rot R_FLU_FRDᵀ: signs of y, z flipped
+        (n, e, d), (vx, vy, vz), (wx, wy, wz) = s.p.tolist(), (R.T @ s.v).tolist(), s.rate.tolist()
+        # NED → ENU position, FRD → FLU velocities (frames.ned_to_enu / frd_to_flu on floats)
+        return Odometry.from_state(s.t_us, (e, n, -d, *frames.quat_ned_frd_to_enu_flu(s.q).tolist(),
+                                            vx, -vy, -vz, wx, -wy, -wz), "odom", pose_covariance=pose_cov)
 
     @property
     def healthy(self) -> bool:
@@ -176,7 +176,9 @@ class Ekf2:
             return False
         if self._t_now_us - self._last_imu_us > _STALE_IMU_US:
             return False
-        return bool(np.isfinite(self.core.x).all() and np.isfinite(self.core.P.diagonal()).all())
+        # logical_and.reduce: ndarray.all() without its Python wrapper (this runs at the control rate)
+        return bool(np.logical_and.reduce(np.isfinite(self.core.x)) and
+                    np.logical_and.reduce(np.isfinite(self.core.P.diagonal())))
 
     # --- NED/FRD inputs ----------------------------------------------------------------------------------
     def set_imu(self, t_us: int, d_ang: Array, d_vel: Array, dt: float) -> None:

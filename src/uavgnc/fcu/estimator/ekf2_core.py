@@ -61,7 +61,7 @@ def rotmat(q: Array) -> Array:
 
 def quat_rotvec_jacobian(q: Array) -> Array:
     """∂q/∂δθ (4 × 3) of ``q ⊗ [1, δθ/2]`` at δθ = 0: maps rotation-vector variances to quaternion ones."""
-    w, x, y, z = q
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
     return 0.5 * np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
 
 
