@@ -337,7 +337,7 @@ class ClosedLoop:
         to_map = self._estimator_to_map(truth, sp)
         tr.reference.append(to_map.apply(sp.position) if sp is not None else np.full(3, np.nan))
         tr.reference_yaw.append(wrap_angle(sp.yaw + yaw_of_quat(to_map.rotation)) if sp is not None else math.nan)
-        tr.mode.append(self.fcu.status.mode.value)
+        tr.mode.append(self.fcu.commander.mode.value)  # the mode alone: no VehicleStatus message built
         tr.battery_percentage.append(self.battery.percentage)
         tr.battery_voltage_v.append(self.battery.voltage_v)
         estimate = self.fcu.estimate

@@ -51,6 +51,7 @@ class GroundRobotActor:
         self.spec = spec
         self._rng = rng
         self._lo, self._hi = (np.array(b) for b in spec.centre_bounds)
+        self._lo_xy, self._hi_xy = self._lo.tolist(), self._hi.tolist()
         p0 = self._lo + rng.random(2) * (self._hi - self._lo)
         self._next_turn_s = self._draw_turn(0.0)
         self._seg = self._segment(0.0, p0, float(rng.uniform(-math.pi, math.pi)))
@@ -73,8 +74,12 @@ class GroundRobotActor:
         return _Segment(t0, p0, heading, t_wall, (bool(hit[0] - hit.min() < _EPS_S), bool(hit[1] - hit.min() < _EPS_S)))
 
     def _position(self, seg: _Segment, t_s: float) -> Array:
-        v = self.spec.speed_m_s * np.array([math.cos(seg.heading_rad), math.sin(seg.heading_rad)])
-        return np.clip(seg.p0 + v * (t_s - seg.t0_s), self._lo, self._hi)
+        """p0 + v (t − t0), clipped to the region (on floats: this runs at the control rate)."""
+        speed, dt = self.spec.speed_m_s, t_s - seg.t0_s
+        (x0, y0), (lo_x, lo_y), (hi_x, hi_y) = seg.p0.tolist(), self._lo_xy, self._hi_xy
+        x = x0 + speed * math.cos(seg.heading_rad) * dt
+        y = y0 + speed * math.sin(seg.heading_rad) * dt
+        return np.array([min(max(x, lo_x), hi_x), min(max(y, lo_y), hi_y)])
 
     def _next(self) -> None:
         seg = self._seg

@@ -54,7 +54,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import brentq
 
 from uavgnc.core.messages import BatteryState
 from uavgnc.core.params import check_non_negative, check_positive, unit
@@ -240,6 +239,8 @@ def calibrate_hover_power_w(params: BatteryParams, hover_endurance_s: float) -> 
     if excess(lo) <= 0.0:
         raise ValueError(f"a {p.n_cells}S {p.capacity_ah} Ah pack loses more than half its energy in a "
                          f"{hover_endurance_s} s discharge: check its resistances and cut-off")
+    from scipy.optimize import brentq  # 0.35 s to import: only when a pack is calibrated (start-up)
+
     return float(brentq(excess, lo, hi, xtol=1e-6 * hi))
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavgnc.core.messages import ContactEvent, Odometry
-from uavgnc.core.rotations import quat_conj, quat_normalize, quat_rotate, quat_to_rotmat
+from uavgnc.core.rotations import quat_normalize, quat_rotate_floats, quat_to_rotmat
 from uavgnc.sim.arena import ArenaSpec
 from uavgnc.sim.mjcf import VEHICLE_PREFIX, build_model
 from uavgnc.sim.params import SimParams
@@ -64,6 +64,13 @@ class GearContacts:
         return frozenset(self.legs)
 
 
+def _contiguous_view(array: Array, index: NDArray[np.integer]) -> Array | None:
+    """``array[index]`` as a view when ``index`` is a run of consecutive entries, else None."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return array[int(index[0]):int(index[0]) + len(index)]
+    return None
+
+
 class SimEngine:
     """The simulated world of one vehicle.
 
@@ -94,6 +101,10 @@ class SimEngine:
         self._act_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor{i}")
                                   for i in range(self._n)])
         self._act_adr = m.actuator_actadr[self._act_ids]
+        # the rotors' ctrl and act entries as views when they are contiguous (they are: build_mjcf adds them in
+        # order), else copies through the index arrays
+        self._ctrl = _contiguous_view(self.data.ctrl, self._act_ids)
+        self._act = _contiguous_view(self.data.act, self._act_adr)
         self._max_thrust_n = vehicle.geometry.max_thrust_per_rotor_n
         self._drag = np.asarray(vehicle.linear_drag_n_s_m, dtype=float)
         # Views into MuJoCo's state (valid for the life of ``data``): the hot paths read them without slicing.
@@ -102,6 +113,7 @@ class SimEngine:
         self._v_world = self.data.qvel[self._qvel.start:self._qvel.start + 3]
         self._w_body = self.data.qvel[self._qvel.start + 3:self._qvel.stop]
         self._R = np.empty(9)  # scratch for mju_quat2Mat
+        self._R33 = self._R.reshape(3, 3)
         self._drag_force = self.data.xfrc_applied[self._body_id, :3]
         self._names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(m.ngeom)]
         self._class = np.full(m.ngeom, _OTHER, dtype=np.int8)
@@ -176,9 +188,13 @@ class SimEngine:
         u = np.asarray(control, dtype=float).reshape(-1)
         if u.shape != (self._n,):
             raise ValueError(f"set_motor_commands needs {self._n} values, got {u.shape[0]}")
-        if not math.isfinite(float(u.sum())):  # any NaN or ±inf makes the sum non-finite
+        if not math.isfinite(sum(u.tolist())):  # any NaN or ±inf makes the sum non-finite
             raise ValueError(f"set_motor_commands got a non-finite command: {u!r}")
-        self.data.ctrl[self._act_ids] = u.clip(0.0, 1.0) * self._max_thrust_n
+        thrust = np.minimum(np.maximum(u, 0.0), 1.0) * self._max_thrust_n  # u clipped to [0, 1]
+        if self._ctrl is None:
+            self.data.ctrl[self._act_ids] = thrust
+        else:
+            self._ctrl[:] = thrust
 
     def advance(self, t_from_us: int, t_to_us: int) -> None:
         """Step physics from ``t_from_us`` (must be ``time_us``) to ``t_to_us``, a whole number of steps."""
@@ -194,10 +210,12 @@ class SimEngine:
         if self.params.linear_drag:
             # F_W = R (−D ⊙ Rᵀ v_W): per-axis body-frame drag, held over the interval
             mujoco.mju_quat2Mat(self._R, self._quat)
-            R = self._R.reshape(3, 3)
+            R = self._R33
             self._drag_force[:] = R @ (-self._drag * (self._v_world @ R))
         mujoco.mj_step(self.model, d, nstep=duration // self._dt_us)
         self._t_us = t_to_us
+        if d.ncon == 0 and not self._pairs:  # nothing touches, nothing touched: no event (the usual case in flight)
+            return
         self._classify(max(speed_before, self.speed_m_s))
 
     # --- contacts -------------------------------------------------------------------------------------
@@ -300,18 +318,19 @@ class SimEngine:
     @property
     def speed_m_s(self) -> float:
         """Linear speed of the vehicle [m/s]."""
-        vx, vy, vz = self._v_world
+        vx, vy, vz = self._v_world.tolist()
         return math.sqrt(vx * vx + vy * vy + vz * vz)
 
     def ground_truth(self, t_us: int | None = None) -> Odometry:
         """True pose of ``base_link`` (the CoM) in ``map`` and its body-frame twist, stamped ``t_us``."""
-        q = self._quat
-        v_body = quat_rotate(quat_conj(q), self._v_world)
-        return Odometry(self._t_us if t_us is None else int(t_us), self._position, q, v_body, self._w_body)
+        qw, qx, qy, qz = q = self._quat.tolist()
+        v_body = quat_rotate_floats((qw, -qx, -qy, -qz), self._v_world.tolist())  # q* ⊗ v_W ⊗ q (eq. 1.20)
+        return Odometry.from_state(self._t_us if t_us is None else int(t_us),
+                                   (*self._position.tolist(), *q, *v_body, *self._w_body.tolist()))
 
     def rotor_thrusts_n(self) -> Array:
         """Delivered thrust of each rotor [N] (after the motor lag)."""
-        return np.array(self.data.act[self._act_adr])
+        return np.array(self.data.act[self._act_adr] if self._act is None else self._act)
 
     def commanded_thrusts_n(self) -> Array:
         """Commanded (saturated) thrust of each rotor [N]."""

@@ -46,6 +46,7 @@ from uavgnc.core.camera_geometry import project
 from uavgnc.core.detections import TextReading
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.reward_label import DIGITS, REWARD_LABEL, RewardLabelSpec
+from uavgnc.core.rotations import cross
 from uavgnc.sim.actors import WorldActors
 from uavgnc.sim.arena import ArenaSpec
 from uavgnc.sim.markers import parse_marker
@@ -194,7 +195,7 @@ class LabelView:
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, v.body_id, self._vel, 0)
         w, v_b = self._vel[:3].copy(), self._vel[3:].copy()
         p_C, _ = v.pose_in_map()
-        return v_b + np.cross(w, p_C - np.asarray(d.xpos[v.body_id])), w
+        return v_b + cross(w, p_C - np.asarray(d.xpos[v.body_id])), w
 
     def assess(self, target: LabelTarget | str, *, camera_velocity: tuple[ArrayLike, ArrayLike] | None = None,
                target_velocity: ArrayLike = (0.0, 0.0, 0.0),
@@ -245,8 +246,8 @@ class LabelView:
         if not len(q):
             return math.nan
         pc = (q - p_MC) @ R_MC
-        v_P = v_R + np.cross(w_R, q - p_R)
-        dp = (v_P - v_C) @ R_MC - np.cross(R_MC.T @ w_C, pc)
+        v_P = v_R + cross(w_R, q - p_R)
+        dp = (v_P - v_C) @ R_MC - cross(R_MC.T @ w_C, pc)
         moved = pc + dp * self.exposure_s
         if np.any(moved[:, 2] <= 1e-6):
             return math.inf

@@ -87,12 +87,13 @@ class ImuNoise:
         self.params = params
         init = np.repeat([params.acc_bias_init_m_s2, params.gyr_bias_init_rad_s], 3)
         self.bias = init * rng.standard_normal(6)
+        self._walk, self._white = params.walk_densities, params.white_densities  # (6,) each, built once
 
     def step(self, dt: float, rng: np.random.Generator) -> Array:
         """Advance the bias over ``dt`` [s] and return bias + white noise (6,)."""
         w = rng.standard_normal((2, 6))
-        self.bias = self.bias + self.params.walk_densities * math.sqrt(dt) * w[0]
-        return self.bias + self.params.white_densities / math.sqrt(dt) * w[1]
+        self.bias = self.bias + self._walk * math.sqrt(dt) * w[0]
+        return self.bias + self._white / math.sqrt(dt) * w[1]
 
     def sample_path(self, n_steps: int, dt: float, rng: np.random.Generator) -> Array:
         """``(n_steps, 6)`` noise of ``n_steps`` steps of ``dt`` (same draws as ``step``)."""
@@ -115,8 +116,10 @@ class ImuSensor:
         """One reading at ``t_us`` after ``dt`` [s] since the previous one (true kinematics in, noisy out)."""
         n = self.noise.step(dt, self.rng)
         p = self.params
-        f = np.clip(specific_force(R_WB, accel_w, gravity_w) + n[:3], -p.acc_range_m_s2, p.acc_range_m_s2)
-        w = np.clip(np.asarray(omega_b, dtype=float) + n[3:], -p.gyr_range_rad_s, p.gyr_range_rad_s)
+        # clipped at the ranges (np.minimum/np.maximum: np.clip's numbers without its wrapper's cost)
+        f = np.minimum(np.maximum(specific_force(R_WB, accel_w, gravity_w) + n[:3], -p.acc_range_m_s2),
+                       p.acc_range_m_s2)
+        w = np.minimum(np.maximum(np.asarray(omega_b, dtype=float) + n[3:], -p.gyr_range_rad_s), p.gyr_range_rad_s)
         return Imu(t_us, w, f, p.frame_id)
 
 

@@ -180,6 +180,7 @@ class SensorSuite:
         self._queue: list[tuple[int, int, str, Message]] = []
         self._seq = itertools.count()
         self._last_t_us: int | None = None
+        self._truth_now: tuple[Odometry, Array] | None = None
         t0 = self.engine.time_us
         self._channels: list[_Channel] = []
         for name, params, fn in (("imu", c.imu, self._imu), ("baro", c.baro, self._baro), ("mag", c.mag, self._mag),
@@ -208,6 +209,7 @@ class SensorSuite:
         if self._last_t_us is not None and t_us < self._last_t_us:
             raise ValueError(f"SensorSuite.step at {t_us} us after {self._last_t_us} us: call reset() first")
         self._last_t_us = t_us
+        self._truth_now = None  # the engine has moved since the last step
         for ch in self._channels:
             if ch.next_due_us <= t_us:
                 for topic, msg in ch.sample(t_us):
@@ -225,8 +227,11 @@ class SensorSuite:
 
     # --- samplers ---------------------------------------------------------------------------------------
     def _truth(self, t_us: int) -> tuple[Odometry, Array]:
-        gt = self.engine.ground_truth(t_us)
-        return gt, quat_to_rotmat(gt.orientation)
+        """Ground truth and R_WB at ``t_us``, computed once per ``step`` (every sensor due then shares it)."""
+        if self._truth_now is None or self._truth_now[0].t_us != t_us:
+            gt = self.engine.ground_truth(t_us)
+            self._truth_now = (gt, quat_to_rotmat(gt.orientation))
+        return self._truth_now
 
     def _imu(self, t_us: int) -> list[tuple[str, Message]]:
         assert self.imu is not None
@@ -251,7 +256,7 @@ class SensorSuite:
     def _baro(self, t_us: int) -> list[tuple[str, Message]]:
         assert self.baro is not None
         dt = self._dt("baro", t_us, self.baro.params.rate_hz)
-        return [(SensorTopics.BARO, self.baro.measure(t_us, dt, float(self.engine.ground_truth(t_us).position[2])))]
+        return [(SensorTopics.BARO, self.baro.measure(t_us, dt, float(self._truth(t_us)[0].position[2])))]
 
     def _mag(self, t_us: int) -> list[tuple[str, Message]]:
         assert self.mag is not None
@@ -259,7 +264,7 @@ class SensorSuite:
 
     def _vo(self, t_us: int) -> list[tuple[str, Message]]:
         assert self.vo is not None
-        msg = self.vo.measure(self.engine.ground_truth(t_us))
+        msg = self.vo.measure(self._truth(t_us)[0])
         return [] if msg is None else [(SensorTopics.VO, msg)]
 
     def _down_distance(self, t_us: int, mount: Array) -> tuple[Odometry, float]:
