@@ -7,7 +7,7 @@ detectors would report from the ground truth (issue 3; thesis §5.2.5, Table 5.1
   true corners of every marker of the world (``sim.virtual_view.square_targets``) are projected through the
   camera model (``core.camera_geometry``, with distortion). A marker is a candidate only if all four corners
   are in front of the camera and inside the image (``edge_margin_px`` from its border), its face is towards
-  the camera (n · view < 0) and no geom hides a corner (``mujoco.mj_ray`` from the optical centre, the
+  the camera (n · view < 0) and no geom hides a corner (rays from the optical centre, ``mujoco.mj_multiRay``, the
   vehicle's body excluded: a hit more than ``occlusion_tolerance_m`` before the corner occludes it). It is
   then detected with a probability that ramps from 0 at ``min_side_px`` (shortest projected side) to
   ``p_max`` at ``full_side_px`` and falls with the viewing angle; its corners get the radial bias and
@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from uavgnc.core.detections import MarkerDetection, PoseWithCovariance, QrDetection, diagonal_intersection
+from uavgnc.core.detections import MarkerDetection, PoseWithCovariance, QrDetection
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.core.square_pose import covariance_from_projection_jacobian, rms_residual_px, square_object_points
@@ -107,6 +107,19 @@ class VirtualSquareParams:
                 self.corner_sigma_radial_px + self.corner_sigma_radial_side_px2 * inv,
                 self.corner_sigma_tangential_px + self.corner_sigma_tangential_side_px2 * inv)
 
+    def corner_model_arrays(self, side_px: Array) -> tuple[Array, Array, Array]:
+        """``corner_model`` of an array of shortest sides [px], element by element (the same arithmetic)."""
+        inv = 1.0 / np.maximum(side_px, self.saturation_side_px)
+        return (self.corner_bias_px + self.corner_bias_side_px2 * inv,
+                self.corner_sigma_radial_px + self.corner_sigma_radial_side_px2 * inv,
+                self.corner_sigma_tangential_px + self.corner_sigma_tangential_side_px2 * inv)
+
+    def probabilities(self, side_px: Array, angle_rad: Array) -> Array:
+        """``probability`` of arrays of sides [px] and angles [rad], element by element (the same arithmetic)."""
+        p_side = (side_px - self.min_side_px) / (self.full_side_px - self.min_side_px)
+        p_angle = (self.max_angle_rad - angle_rad) / (self.max_angle_rad - self.full_angle_rad)
+        return self.p_max * (np.clip(p_side, 0.0, 1.0) * np.clip(p_angle, 0.0, 1.0))
+
     def probability(self, side_px: float, angle_rad: float) -> float:
         """Detection probability of a target with shortest side ``side_px`` seen at ``angle_rad`` off its
         normal: ``p_max`` × a linear ramp in side × a linear ramp in angle."""
@@ -166,6 +179,33 @@ class SquareSighting:
     probability: float
 
 
+#: corner i's successor around the square (``np.roll(corners, -1, axis=0)``)
+_NEXT_CORNER = np.array([1, 2, 3, 0])
+
+
+def _row_dots(a: Array, b: Array) -> Array:
+    """Dot products of matching rows (n × 3 each), each by the same BLAS dot as ``a[i] @ b[i]``
+    (``np.linalg.norm(x)`` is ``sqrt(x @ x)``): a stacked 1 × 3 @ 3 × 1 matmul."""
+    return (a[:, None, :] @ b[:, :, None])[:, 0, 0]
+
+
+def _diagonal_intersections(corners: Array) -> Array:
+    """``core.detections.diagonal_intersection`` of k quadrilaterals (k × 4 × 2) at once [px], bit for bit (the
+    2 × 2 determinants and solves are the same LAPACK calls per quadrilateral, stacked)."""
+    c = corners
+    d1, d2 = c[:, 2] - c[:, 0], c[:, 3] - c[:, 1]
+    A = np.empty((len(c), 2, 2))
+    A[:, :, 0], A[:, :, 1] = d1, -d2
+    ok = np.abs(np.linalg.det(A)) >= 1e-12
+    if ok.all():
+        return c[:, 0] + np.linalg.solve(A, (c[:, 1] - c[:, 0])[:, :, None])[:, 0] * d1
+    out = np.add.reduce(c, axis=1) / 4.0  # degenerate: the corners' mean
+    if ok.any():
+        s = np.linalg.solve(A[ok], (c[ok, 1] - c[ok, 0])[:, :, None])[:, 0]
+        out[ok] = c[ok, 0] + s * d1[ok]
+    return out
+
+
 class _VirtualSquares:
     """Shared engine of the marker and QR fast modes (see the module docstring)."""
 
@@ -177,6 +217,7 @@ class _VirtualSquares:
         every = square_targets(view.model, arena) if targets is None else targets
         self.targets = tuple(t for t in every if t.kind == self.kind)
         self._geom_ids = np.array([t.geom_id for t in self.targets], dtype=int)
+        self._corners_local = np.array([t.corners_local for t in self.targets], dtype=float).reshape(-1, 4, 3)
         # a target's angular radius bound: its corners lie within this distance of its geom centre [m]
         self._radii = np.array([float(np.max(np.linalg.norm(t.corners_local, axis=1))) for t in self.targets])
         self._half_fov_rad = view.half_field_of_view_rad
@@ -187,48 +228,69 @@ class _VirtualSquares:
         The others would fail the image test of ``sightings`` anyway (no random draw is skipped)."""
         if not len(self.targets):
             return np.zeros(0, dtype=bool)
-        v = np.asarray(self.view.data.geom_xpos[self._geom_ids]) - p_MC
-        d = np.linalg.norm(v, axis=1)
-        angle = np.arccos(np.clip((v @ R_MC[:, 2]) / np.maximum(d, 1e-9), -1.0, 1.0))
-        spread = np.arcsin(np.clip(self._radii / np.maximum(d, 1e-9), 0.0, 1.0))
+        v = self.view.data.geom_xpos[self._geom_ids] - p_MC
+        d = np.sqrt(np.add.reduce(v * v, axis=1))
+        d_min = np.maximum(d, 1e-9)
+        angle = np.arccos(np.minimum(np.maximum((v @ R_MC[:, 2]) / d_min, -1.0), 1.0))
+        spread = np.arcsin(np.minimum(self._radii / d_min, 1.0))  # radii / d >= 0
         return (d <= self._radii) | (angle <= self._half_fov_rad + spread + 0.05)
 
     def sightings(self) -> list[SquareSighting]:
-        """Targets that pass the geometric tests now (drawing corner noise; not yet the detection draw)."""
+        """Targets that pass the geometric tests now (drawing corner noise; not yet the detection draw).
+
+        All candidates of the frame are tested together (stacked corners, one projection, one
+        ``mj_multiRay`` for the occlusion rays). Every product is arranged to round exactly as a per-target
+        loop does (stacked matmuls doing each target's small BLAS product, element-wise arithmetic
+        otherwise), so the results are bit-identical to it; ``tests/sim/_reference_squares.py`` keeps that
+        loop and ``tests/sim/test_virtual_squares_equivalence.py`` compares the two."""
         v, p = self.view, self.params
         v.update()
         p_MC, R_MC = v.pose_in_map()
-        out = []
-        for t, may_see in zip(self.targets, self._in_field_of_view(p_MC, R_MC), strict=True):
-            if not may_see:
-                continue
-            R_MG = np.asarray(v.data.geom_xmat[t.geom_id]).reshape(3, 3)
-            corners_M = np.asarray(v.data.geom_xpos[t.geom_id]) + t.corners_local @ R_MG.T
-            to_cam = p_MC - corners_M.mean(axis=0)
-            cos_angle = float(R_MG[:, 2] @ to_cam) / float(np.linalg.norm(to_cam))
-            if cos_angle <= 0.0:  # seen from behind (n · view >= 0)
-                continue
-            uv, inside = v.project(corners_M, p_MC, R_MC)
-            m = p.edge_margin_px
-            if not inside.all() or uv[:, 0].min() < m - 0.5 or uv[:, 1].min() < m - 0.5 or \
-                    uv[:, 0].max() > v.width - 0.5 - m or uv[:, 1].max() > v.height - 0.5 - m:
-                continue
-            side = float(np.min(np.linalg.norm(uv - np.roll(uv, -1, axis=0), axis=1)))
-            angle = math.acos(min(1.0, cos_angle))
-            prob = p.probability(side, angle)
-            if prob <= 0.0 or not v.visible(corners_M, p_MC, p.occlusion_tolerance_m).all():
-                continue
-            out.append(SquareSighting(t, uv, self._noisy(uv, side), side, angle, prob))
-        return out
+        idx = self._in_field_of_view(p_MC, R_MC).nonzero()[0]
+        if not len(idx):
+            return []
+        gids = self._geom_ids[idx]
+        R_MG = v.data.geom_xmat[gids].reshape(-1, 3, 3)
+        corners_M = v.data.geom_xpos[gids][:, None, :] + self._corners_local[idx] @ R_MG.transpose(0, 2, 1)
+        to_cam = p_MC - np.add.reduce(corners_M, axis=1) / 4.0  # the corners' mean
+        cos_angle = _row_dots(R_MG[:, :, 2], to_cam) / np.sqrt(_row_dots(to_cam, to_cam))
+        keep = (cos_angle > 0.0).nonzero()[0]  # seen from behind (n · view >= 0): dropped
+        if not len(keep):
+            return []
+        idx, corners_M, cos_angle = idx[keep], corners_M[keep], cos_angle[keep]
+        uv, inside = v.project_sets(corners_M, p_MC, R_MC, p.edge_margin_px)  # in the image, off its border
+        keep = inside.all(axis=1).nonzero()[0]
+        if not len(keep):
+            return []
+        idx, corners_M, cos_angle, uv = idx[keep], corners_M[keep], cos_angle[keep], uv[keep]
+        step = uv - uv[:, _NEXT_CORNER]
+        side = np.sqrt(np.add.reduce(step * step, axis=2)).min(axis=1)
+        angle = np.array([math.acos(min(1.0, c)) for c in cos_angle.tolist()])
+        prob = p.probabilities(side, angle)
+        keep = (~(prob <= 0.0)).nonzero()[0]  # as the loop's `prob <= 0.0: skip` (NaN would stay)
+        if not len(keep):
+            return []
+        seen = v.visible(corners_M[keep], p_MC, p.occlusion_tolerance_m).reshape(-1, 4).all(axis=1)
+        keep = keep[seen]
+        if not len(keep):
+            return []
+        idx, uv, side, angle, prob = idx[keep], uv[keep], side[keep], angle[keep], prob[keep]
+        noisy = self._noisy(uv, side)
+        return [SquareSighting(self.targets[i], uv[k], noisy[k], s, a, q) for k, (i, s, a, q)
+                in enumerate(zip(idx.tolist(), side.tolist(), angle.tolist(), prob.tolist(), strict=True))]
 
-    def _noisy(self, uv: Array, side: float) -> Array:
+    def _noisy(self, uv: Array, side: Array) -> Array:
+        """Noisy corners (k × 4 × 2) [px] of k targets' true ones (k × 4 × 2), shortest sides ``side`` (k,):
+        the draws of each target in turn (``standard_normal((2, 4))`` each, one call for all)."""
         p = self.params
-        radial = uv - diagonal_intersection(uv)
-        radial /= np.linalg.norm(radial, axis=1, keepdims=True)
-        tangential = np.column_stack((-radial[:, 1], radial[:, 0]))
-        n = self.rng.standard_normal((2, 4))
-        bias, s_r, s_t = p.corner_model(side)
-        return uv + (bias + s_r * n[0])[:, None] * radial + (s_t * n[1])[:, None] * tangential
+        radial = uv - _diagonal_intersections(uv)[:, None, :]
+        radial /= np.sqrt(np.add.reduce(radial * radial, axis=2))[:, :, None]
+        tangential = np.empty_like(radial)
+        tangential[:, :, 0], tangential[:, :, 1] = -radial[:, :, 1], radial[:, :, 0]
+        n = self.rng.standard_normal((len(uv), 2, 4))
+        bias, s_r, s_t = p.corner_model_arrays(side)
+        return uv + (bias[:, None] + s_r[:, None] * n[:, 0])[:, :, None] * radial + \
+            (s_t[:, None] * n[:, 1])[:, :, None] * tangential
 
     def _detected(self) -> list[SquareSighting]:
         return [s for s in self.sightings() if self.rng.random() < s.probability]

@@ -6,8 +6,9 @@ texels, mapped onto the textured +z face of its geom (a texture's row 0 lies at 
 from outside), so the corners agree with the rendered images to a fraction of a texel. ``VirtualView`` holds
 one camera: its optics (``CameraSpec``: K, distortion of App. B), its ground-truth pose from the carrying
 body and the spec's mounting, projection with a field-of-view guard (a strongly distorted lens folds
-points from outside the image back into it), and occlusion tests by ``mujoco.mj_ray`` from the optical
-centre, excluding the carrying body.
+points from outside the image back into it), and occlusion tests by ray casts from the optical centre
+(one ``mujoco.mj_multiRay`` a query), excluding the carrying body. ``project_sets`` is the
+batched projection used per camera frame by the square-target detectors, with the results of ``project``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from uavgnc.sim.world_content import marker_textures
 
 Array = NDArray[np.float64]
 _DARK = 128  # grey level below which a texel is part of a marker symbol
+_POINTWISE_MAX = 48  # VirtualView._image: up to this many points one by one in Python floats, more in numpy
 
 
 # --- world targets ---------------------------------------------------------------------------------------
@@ -127,6 +129,10 @@ class VirtualView:
         #: angle between the optical axis and the most oblique ray that reaches the image (border, + 5 %) [rad]
         self.half_field_of_view_rad = math.atan(math.sqrt(self._max_r2))
         self._geomid = np.zeros(1, dtype=np.int32)
+        self._R_BC, self._p_BC = spec.R_BC, np.asarray(spec.position_m, dtype=float)  # the mounting, once
+        # the optics as floats for the point-by-point path of ``_image``: (f_u, f_v, u0, v0), (k1, k2, p1, p2, k3)
+        self._k = (float(self.K[0, 0]), float(self.K[1, 1]), float(self.K[0, 2]), float(self.K[1, 2]))
+        self._d = tuple(float(c) for c in self.D)  # CameraSpec checks there are five
 
     def update(self) -> None:
         """Bring positions up to date (if ``sync_kinematics``)."""
@@ -136,36 +142,89 @@ class VirtualView:
     def pose_in_map(self) -> tuple[Array, Array]:
         """Ground truth (p_MC [m], R_MC) of the optical frame at the last kinematics update."""
         R_MB = np.asarray(self.data.xmat[self.body_id]).reshape(3, 3)
-        p = np.asarray(self.data.xpos[self.body_id]) + R_MB @ np.asarray(self.spec.position_m)
-        return p, R_MB @ self.spec.R_BC
+        p = np.asarray(self.data.xpos[self.body_id]) + R_MB @ self._p_BC
+        return p, R_MB @ self._R_BC
 
     def project(self, points_M: Array, p_MC: Array, R_MC: Array) -> tuple[Array, NDArray[np.bool_]]:
         """Pixels (n × 2) of map points and whether each is in front of the lens, inside its field of view
         and inside the image."""
-        pc = (np.asarray(points_M, dtype=float).reshape(-1, 3) - p_MC) @ R_MC
+        return self._image((np.asarray(points_M, dtype=float).reshape(-1, 3) - p_MC) @ R_MC)
+
+    def project_sets(self, points_M: Array, p_MC: Array, R_MC: Array, margin_px: float = 0.0
+                     ) -> tuple[Array, NDArray[np.bool_]]:
+        """``project`` of n sets of k map points (n × k × 3) at once: pixels (n × k × 2) and the flags (n × k),
+        bit for bit those of ``project`` on each set (the frame change is one stacked matmul doing the same
+        k × 3 @ 3 × 3 product per set; the rest is element-wise). ``margin_px`` [px, >= 0]: the flags also
+        require the pixel to lie this far inside the image border (u in [m − 0.5, W − 0.5 − m], v alike)."""
+        pts = np.asarray(points_M, dtype=float)
+        uv, inside = self._image(((pts - p_MC) @ R_MC).reshape(-1, 3), margin_px)
+        return uv.reshape(*pts.shape[:-1], 2), inside.reshape(pts.shape[:-1])
+
+    def _image(self, pc: Array, margin_px: float = 0.0) -> tuple[Array, NDArray[np.bool_]]:
+        """Pixels and in-image flags (``margin_px`` inside the border) of points (n × 3) in the optical frame.
+
+        Up to ``_POINTWISE_MAX`` points go through ``_image_pointwise`` (Python floats: a numpy call costs more
+        than a point's whole arithmetic), more through numpy; both do eq. B.16–B.25 as
+        ``core.camera_geometry.project`` does, operation by operation, so the results are the same bits."""
+        if len(pc) <= _POINTWISE_MAX:
+            return self._image_pointwise(pc, margin_px)
         front = pc[:, 2] > 1e-6
         z = np.where(front, pc[:, 2], 1.0)
         r2 = (pc[:, 0] ** 2 + pc[:, 1] ** 2) / z**2
         uv = project(self.K, self.D, np.column_stack((pc[:, :2], z)))
-        inside = (front & (r2 <= self._max_r2) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= self.width - 0.5)
-                  & (uv[:, 1] >= -0.5) & (uv[:, 1] <= self.height - 0.5))
+        m = margin_px
+        inside = (front & (r2 <= self._max_r2) & (uv[:, 0] >= m - 0.5) & (uv[:, 0] <= self.width - 0.5 - m)
+                  & (uv[:, 1] >= m - 0.5) & (uv[:, 1] <= self.height - 0.5 - m))
         return uv, inside
+
+    def _image_pointwise(self, pc: Array, margin_px: float) -> tuple[Array, NDArray[np.bool_]]:
+        """``_image`` point by point in Python floats (IEEE double, one rounding per operation as numpy's
+        element-wise ufuncs, in the order of ``core.camera_geometry.distort_normalized`` and ``project``)."""
+        fu, fv, u0, v0 = self._k
+        k1, k2, p1, p2, k3 = self._d
+        tp1, tp2 = 2.0 * p1, 2.0 * p2
+        lo, hi_u, hi_v = margin_px - 0.5, self.width - 0.5 - margin_px, self.height - 0.5 - margin_px
+        max_r2 = self._max_r2
+        uv, inside = [], []
+        for X, Y, Z in pc.tolist():
+            front = Z > 1e-6
+            z = Z if front else 1.0
+            r2_guard = (X * X + Y * Y) / (z * z)
+            x, y = X / z, Y / z
+            r2 = x * x + y * y
+            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            xd = x * radial + tp1 * x * y + p2 * (r2 + 2.0 * x * x)
+            yd = y * radial + p1 * (r2 + 2.0 * y * y) + tp2 * x * y
+            u, v = fu * xd + u0, fv * yd + v0
+            uv.append((u, v))
+            inside.append(front and r2_guard <= max_r2 and lo <= u <= hi_u and lo <= v <= hi_v)
+        return np.array(uv, dtype=float).reshape(-1, 2), np.array(inside, dtype=bool)
 
     def visible(self, points_M: Array, p_MC: Array, tolerance_m: float) -> NDArray[np.bool_]:
         """Whether the straight lines from the optical centre to the points are free of geoms (vehicle body
-        excluded) up to ``tolerance_m`` before each point."""
+        excluded) up to ``tolerance_m`` before each point. Every ray is cast by one ``mujoco.mj_multiRay``: the
+        unit directions of one ``mj_ray`` per point (the row norms by the same BLAS dot as ``np.linalg.norm``) and
+        the same per-geom intersection routines (its bounding-angle culling only skips geoms a ray misses), so
+        the same flags; ``tests/sim/test_virtual_squares_equivalence.py`` checks them against that loop."""
         pts = np.asarray(points_M, dtype=float).reshape(-1, 3)
-        out = np.zeros(len(pts), dtype=bool)
         pnt = np.ascontiguousarray(p_MC, dtype=float)
-        for i, q in enumerate(pts):
-            v = q - pnt
-            dist = float(np.linalg.norm(v))
-            if dist <= tolerance_m:
-                out[i] = True
-                continue
-            hit = mujoco.mj_ray(self.model, self.data, pnt, v / dist, None, 1, self.body_id, self._geomid)
-            out[i] = hit < 0 or hit >= dist - tolerance_m
-        return out
+        v = pts - pnt
+        dist = np.sqrt((v[:, None, :] @ v[:, :, None])[:, 0, 0])
+        near = dist <= tolerance_m  # no ray: visible
+        if near.any():
+            cast = np.flatnonzero(~near)
+            if len(cast):
+                near[cast] = self._free(pnt, v[cast], dist[cast], tolerance_m)
+            return near
+        return self._free(pnt, v, dist, tolerance_m)
+
+    def _free(self, pnt: Array, v: Array, dist: Array, tolerance_m: float) -> NDArray[np.bool_]:
+        """Whether the rays from ``pnt`` along ``v`` (n × 3, lengths ``dist``) are free up to the tolerance."""
+        n = len(v)
+        hit, geom = np.empty(n), np.empty(n, dtype=np.int32)
+        mujoco.mj_multiRay(self.model, self.data, pnt, (v / dist[:, None]).reshape(-1), None, True, self.body_id,
+                           geom, hit, None, n, mujoco.mjMAXVAL)
+        return (hit < 0) | (hit >= dist - tolerance_m)
 
     def first_geoms(self, points_M: Array, p_MC: Array) -> NDArray[np.int32]:
         """Id of the first geom (vehicle body excluded) on the ray from the optical centre towards each point
