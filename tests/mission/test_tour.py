@@ -58,8 +58,10 @@ def test_lap_altitudes_change_the_planning_grid():
     low_box = MapBox((0.0, 0.0), (2.0, 2.0), 1.0)
     params = TourParams(altitude_m=1.5, lap_altitudes_m=(0.8, 1.8))
     tour = WaypointTour(KnownMap(*FIELD, (low_box,)), [(3.0, 0.0), (-3.0, 0.0)], params)
-    assert tour._planners[(0.8, 0.0)][0][tour.grid.cell_of((0.0, 0.0))]  # blocks at 0.8 m
-    assert not tour._planners[(1.8, 0.0)][0][tour.grid.cell_of((0.0, 0.0))]  # flown over at 1.8 m
+    assert tour.occupancy_at(0.8)[tour.grid.cell_of((0.0, 0.0))]  # blocks at 0.8 m
+    assert not tour.occupancy_at(1.8)[tour.grid.cell_of((0.0, 0.0))]  # flown over at 1.8 m
+    # one planner per set of boxes in the way: every altitude above the box (and its margin) shares one
+    assert tour.occupancy_at(1.8) is tour.occupancy_at(2.5) is not tour.occupancy_at(0.8)
 
 
 def test_clearance_grows_with_the_uncertainty_of_the_position_estimate():

@@ -71,8 +71,9 @@ class RewardCameraNode:
         v_R = robot_velocity(self.actors, target.robot) if self.actors is not None else np.zeros(3)
         seen = self.view.assess(target, target_velocity=v_R)
         self._verdicts[t_us] = seen.readable
-        for old in [t for t in self._verdicts if t < t_us - self._keep_us]:
-            del self._verdicts[old]
+        cutoff = t_us - self._keep_us  # verdicts are inserted in time order: the oldest is the first key
+        while (oldest := next(iter(self._verdicts))) < cutoff:
+            del self._verdicts[oldest]
         reading = None
         if self.rendered:
             if seen.inside and seen.facing and self._renderer is not None and self._image_reader is not None:

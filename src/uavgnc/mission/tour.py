@@ -125,8 +125,9 @@ class WaypointTour(LaunchedMission):
         self.grid = GridSpec.covering(lo[:2], hi[:2], p.resolution_m)
         self._known_map = known_map
         self.altitudes = p.lap_altitudes_m or (p.altitude_m,)
-        # (altitude, extra clearance) → (occupancy, graph, search), built when first needed (``_planner``)
-        self._planners: dict[tuple[float, float], tuple[np.ndarray, GridGraph, GridSearch]] = {}
+        self._footprints = known_map.footprint_boxes()
+        # (boxes reaching the altitude, extra clearance) → (occupancy, graph, search), built when first needed
+        self._planners: dict[tuple[tuple, float], tuple[np.ndarray, GridGraph, GridSearch]] = {}
         self.occupancy, self._graph, self._search = self._planner(self.altitudes[0])
         for i, g in enumerate(self.goals):
             for alt in ((g[2],) if math.isfinite(g[2]) else self.altitudes):
@@ -154,16 +155,20 @@ class WaypointTour(LaunchedMission):
         return self._planner(altitude_m, extra_m)[0]
 
     def _planner(self, altitude_m: float, extra_m: float = 0.0) -> tuple[np.ndarray, GridGraph, GridSearch]:
-        key = (float(altitude_m), float(extra_m))
+        """The planner at ``altitude_m``, cached by what it depends on: the boxes that reach that altitude and
+        the extra clearance (altitudes that see the same boxes share one; a follow set-point that moves in
+        height does not rebuild it every step)."""
+        tall = tuple(b for b in self._footprints if b[4] > altitude_m - self.params.overfly_margin_m)
+        key = (tall, float(extra_m))
         if key not in self._planners:
-            self._planners[key] = self._planner_at(*key)
+            self._planners[key] = self._planner_at(tall, float(extra_m))
         return self._planners[key]
 
-    def _planner_at(self, altitude_m: float, extra_m: float = 0.0) -> tuple[np.ndarray, GridGraph, GridSearch]:
-        """Inflated occupancy of the boxes reaching ``altitude_m`` (and the nets), grown by ``extra_m`` [m], its
+    def _planner_at(self, tall: Sequence[tuple[float, ...]], extra_m: float = 0.0) \
+            -> tuple[np.ndarray, GridGraph, GridSearch]:
+        """Inflated occupancy of the boxes ``tall`` (footprint rows) and the nets, grown by ``extra_m`` [m], its
         graph and search."""
         p = self.params
-        tall = [b for b in self._known_map.footprint_boxes() if b[4] > altitude_m - p.overfly_margin_m]
         border = with_border(np.zeros(self.grid.shape, bool))
         occupancy = inflate(boxes_2d(self.grid, tall), p.clearance_m + extra_m, p.resolution_m) | \
             inflate(border, p.net_clearance_m + extra_m, p.resolution_m)

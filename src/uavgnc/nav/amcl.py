@@ -51,12 +51,12 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import label
 from scipy.special import logsumexp
-from scipy.stats import norm
 
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.nav.amcl_kernels import particle_log_likelihoods
@@ -74,6 +74,14 @@ from uavgnc.nav.scan import Scan2D
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
 MOTION_MODELS = ("omni", "diff")
+
+
+@lru_cache(maxsize=16)
+def _standard_normal_quantile(probability: float) -> float:
+    """The ``probability`` quantile of N(0, 1) (``z_{1−δ}`` of Fox's KLD bound)."""
+    from scipy.stats import norm  # 0.5 s to import: only once an AMCL is built (issue 13, start-up)
+
+    return float(norm.ppf(probability))
 
 
 @dataclass(frozen=True)
@@ -161,7 +169,7 @@ class Amcl:
         self._since_resample = 0
         self._log_w_slow: float | None = None
         self._log_w_fast: float | None = None
-        self._z = float(norm.ppf(1.0 - params.kld_delta))
+        self._z = _standard_normal_quantile(1.0 - params.kld_delta)
         self._estimate: PoseEstimate2D | None = None
         self._moments: ScanMoments | None = None
         self._injected = np.zeros(0, dtype=bool)  # particles drawn by the recovery at the last resampling

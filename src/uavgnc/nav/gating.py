@@ -14,9 +14,9 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 Array = NDArray[np.float64]
+_all_of = np.logical_and.reduce
 
 
 @lru_cache(maxsize=64)
@@ -24,7 +24,12 @@ def chi2_threshold(dof: int, probability: float) -> float:
     """The ``probability`` quantile of the χ² distribution with ``dof`` degrees of freedom (eq. 4.25)."""
     if dof < 1 or not 0.0 < probability < 1.0:
         raise ValueError(f"chi2_threshold needs dof >= 1 and 0 < probability < 1, got {dof}, {probability}")
-    return float(chi2.ppf(probability, dof))
+    # scipy.stats.chi2.ppf is 2 P⁻¹(k/2, p) (the inverse regularised lower incomplete gamma function); called
+    # through scipy.special, which imports in half the time of scipy.stats (same numbers:
+    # tests/nav/test_gating_threshold.py)
+    from scipy.special import gammaincinv
+
+    return float(2.0 * gammaincinv(0.5 * dof, probability))
 
 
 @dataclass(frozen=True)
@@ -40,7 +45,16 @@ class GateResult:
 
 def all_finite(*arrays: object) -> bool:
     """True if every argument (scalar or array) is finite."""
-    return all(bool(np.all(np.isfinite(np.asarray(a, dtype=float)))) for a in arrays)
+    # logical_and.reduce over every axis is ndarray.all() without its Python-level wrapper
+    return all(bool(_all_of(np.isfinite(np.asarray(a, dtype=float)), axis=None)) for a in arrays)
+
+
+@lru_cache(maxsize=16)
+def _identity(n: int) -> Array:
+    """The read-only n × n identity of the Joseph form (built once per size)."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 def gated_update(x: Array, P: Array, innovation: Array, H: Array, R: Array, probability: float,
@@ -64,7 +78,7 @@ def gated_update(x: Array, P: Array, innovation: Array, H: Array, R: Array, prob
     if not (math.isfinite(nis) and nis <= thr):
         return x, P, GateResult(False, nis, thr, innovation, "chi2 gate")
     x_new = x + K @ innovation
-    IKH = np.eye(P.shape[0]) - K @ H
+    IKH = _identity(P.shape[0]) - K @ H
     P_new = IKH @ P @ IKH.T + K @ R @ K.T
     P_new = 0.5 * (P_new + P_new.T)
     return x_new, P_new, GateResult(True, nis, thr, innovation)

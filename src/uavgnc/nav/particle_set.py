@@ -10,7 +10,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
 
 from uavgnc.core.rotations import wrap_angle
 from uavgnc.nav.gating import all_finite
@@ -105,6 +104,8 @@ def _chi2_ratio_quantile(dof: float, alpha: float) -> float:
 
 @lru_cache(maxsize=4096)
 def _chi2_ratio_cached(dof: float, alpha: float) -> float:
+    from scipy.stats import chi2  # 0.5 s to import: only once AMCL resamples (issue 13, start-up)
+
     return float(chi2.ppf(alpha, dof)) / dof
 
 
