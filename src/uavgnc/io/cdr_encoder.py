@@ -15,6 +15,7 @@ The wire format is XCDR1, little endian, as ROS 2 and ``mcap_ros2`` write it: th
 
 from __future__ import annotations
 
+import functools
 import re
 import struct
 from collections.abc import Callable, Mapping
@@ -204,22 +205,29 @@ class _Generator:
         flush()
 
 
-def _align(b: bytearray, size: int) -> None:
+def align(b: bytearray, size: int) -> None:
+    """Pad ``b`` (the 4-byte encapsulation header included) so the payload offset is a multiple of ``size``."""
     r = (len(b) - 4) % size
     if r:
         b += bytes(size - r)
 
 
-def _string(b: bytearray, s: str) -> None:
+@functools.lru_cache(maxsize=1024)
+def string_bytes(s: str) -> bytes:
+    """A CDR string after its alignment: uint32 length with the NUL, UTF-8 bytes, NUL (frame ids, names and
+    other strings repeat from message to message, so each is encoded once)."""
     data = s.encode("utf-8")
-    _align(b, 4)
-    b += struct.pack("<I", len(data) + 1)
-    b += data
-    b += b"\x00"
+    return struct.pack("<I", len(data) + 1) + data + b"\x00"
+
+
+def write_string(b: bytearray, s: str) -> None:
+    """Append a CDR string: its uint32 length aligned to 4, the UTF-8 bytes, the NUL."""
+    align(b, 4)
+    b += string_bytes(s)
 
 
 def _sequence(b: bytearray, values: Any, char: str, size: int) -> None:
-    _align(b, 4)
+    align(b, 4)
     if values is None:
         b += b"\x00\x00\x00\x00"
         return
@@ -230,7 +238,7 @@ def _sequence(b: bytearray, values: Any, char: str, size: int) -> None:
     n = len(values)
     b += struct.pack("<I", n)
     if n:
-        _align(b, size)
+        align(b, size)
         b += struct.pack(f"<{n}{char}", *values)
 
 
@@ -240,7 +248,7 @@ def compile_encoder(datatype: str, schema_text: str) -> Encoder:
     types = parse_msgdef(datatype, schema_text)
     gen = _Generator(types)
     top = gen.function(_short(datatype))
-    namespace: dict[str, Any] = {"_pack": struct.pack, "_align": _align, "_string": _string,
+    namespace: dict[str, Any] = {"_pack": struct.pack, "_align": align, "_string": write_string,
                                  "_sequence": _sequence, "_EMPTY": {}, **gen.constants}
     exec(compile("\n".join(reversed(gen.sources)), f"<cdr encoder {datatype}>", "exec"), namespace)
     encode_into = namespace[top]

@@ -9,45 +9,54 @@ Usage::
 Each datatype's schema is registered once; each topic gets one channel; every message is written with
 ``log_time = publish_time = t_us · 1000`` ns (simulation time since the start of the run). Payloads are
 serialised by the per-type encoders that ``io.cdr_encoder`` compiles from the schemas (the same bytes as
-``mcap_ros2``'s dynamic encoder, ≈ 20× faster); the file is written by ``mcap``'s writer with the ``ros2``
-profile, zstd-compressed chunks of 1 MiB and CRCs, as ``mcap_ros2.writer.Writer`` writes it.
+``mcap_ros2``'s dynamic encoder, ≈ 20× faster), or for the control-rate types (motors, rate set-points, IMU,
+odometry, TF) by the direct encoders of ``io.cdr_fast`` (the same bytes again, ≈ 3× faster still). The file is
+written by foxglove-sdk's MCAP writer (Rust: 0.9 µs a message with compression against 4.8 µs for ``mcap``'s
+Python writer, issue 13) with the ``ros2`` profile and zstd-compressed chunks of 1 MiB, in a
+``foxglove.Context`` of its own so that loggers never see each other's
+channels. Compression stays on the calling thread (``compression_threads=0``): a run uses one core.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import Any
 
+import foxglove
+from foxglove.mcap import MCAPWriteOptions
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
-from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
 from uavgnc.io.cdr_encoder import Encoder, compile_encoder
+from uavgnc.io.cdr_fast import FAST_ENCODERS
 from uavgnc.io.ros2_convert import to_ros2
 from uavgnc.io.ros2_msgdefs import msgdef
+
+_CHUNK_BYTES = 1024 * 1024
 
 
 class McapLogger:
     """Writes bus messages to an MCAP file; ``record(topic, message)`` is a ``TopicBus`` recorder.
 
-    ``path`` is the output file (its parent folder must exist). ``close()`` (or leaving the ``with`` block)
-    writes the summary; recording after that raises RuntimeError. ``counts`` gives messages per topic.
+    ``path`` is the output file (its parent folder must exist; an existing file is replaced). ``close()`` (or
+    leaving the ``with`` block) writes the summary; recording after that raises RuntimeError. ``counts`` gives
+    messages per topic.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._file: IO[bytes] = self.path.open("wb")
-        try:
-            self._writer = Writer(self._file, chunk_size=1024 * 1024, compression=CompressionType.ZSTD,
-                                  enable_crcs=True)
-            self._writer.start(profile=Profile.ROS2, library="uavgnc")
-        except BaseException:
-            self._file.close()
-            raise
-        self._schemas: dict[str, tuple[int, Encoder]] = {}  # datatype → (schema id, its compiled encoder)
-        self._channels: dict[str, int] = {}
+        if not self.path.parent.is_dir():
+            raise FileNotFoundError(f"McapLogger: no folder {self.path.parent} for {self.path.name}")
+        self._context = foxglove.Context()
+        options = MCAPWriteOptions(profile=Profile.ROS2, chunk_size=_CHUNK_BYTES, compression_threads=0)
+        self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context,
+                                          writer_options=options)
+        self._schemas: dict[str, tuple[foxglove.Schema, Encoder]] = {}  # datatype → (schema, its encoder)
+        # topic → (channel, message → CDR payload)
+        self._channels: dict[str, tuple[foxglove.Channel, Callable[[Any], bytes]]] = {}
         self.counts: dict[str, int] = {}
         self._closed = False
 
@@ -58,20 +67,28 @@ class McapLogger:
         t_us = int(message.t_us)
         if t_us < 0:
             raise ValueError(f"negative t_us {t_us} on topic {topic!r}: MCAP log times are unsigned")
-        datatype, data = to_ros2(message)
+        channel = self._channels.get(topic)
+        if channel is None:
+            channel = self._channels[topic] = self._open_channel(topic, message)
+        channel[0].base.log(channel[1](message), t_us * 1000)  # Channel.log minus its JSON/str dispatch
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def _open_channel(self, topic: str, message: Any) -> tuple[foxglove.Channel, Callable[[Any], bytes]]:
+        """The channel of ``topic`` (its message type's schema registered once) and the payload function of its
+        messages: the direct encoder of ``io.cdr_fast`` for the control-rate types, else the ROS 2 mapping and
+        the schema-compiled encoder."""
+        fast = FAST_ENCODERS.get(type(message))
+        datatype = fast[0] if fast is not None else to_ros2(message)[0]  # TypeError for unknown types
         schema = self._schemas.get(datatype)
         if schema is None:
             text = msgdef(datatype)
-            schema = (self._writer.register_schema(datatype, SchemaEncoding.ROS2, text.encode()),
+            schema = (foxglove.Schema(name=datatype, encoding=SchemaEncoding.ROS2, data=text.encode()),
                       compile_encoder(datatype, text))
             self._schemas[datatype] = schema
-        channel = self._channels.get(topic)
-        if channel is None:
-            channel = self._writer.register_channel(topic, MessageEncoding.CDR, schema[0])
-            self._channels[topic] = channel
-        t_ns = t_us * 1000
-        self._writer.add_message(channel, log_time=t_ns, data=schema[1](data), publish_time=t_ns)
-        self.counts[topic] = self.counts.get(topic, 0) + 1
+        encode = schema[1]
+        payload = fast[1] if fast is not None else lambda m: encode(to_ros2(m)[1])
+        channel = foxglove.Channel(topic, schema=schema[0], message_encoding=MessageEncoding.CDR, context=self._context)
+        return channel, payload
 
     @property
     def schema_count(self) -> int:
@@ -84,9 +101,10 @@ class McapLogger:
             return
         self._closed = True
         try:
-            self._writer.finish()
+            self._writer.close()
         finally:
-            self._file.close()
+            for channel, _ in self._channels.values():
+                channel.close()
 
     def __enter__(self) -> McapLogger:
         return self

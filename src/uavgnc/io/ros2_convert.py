@@ -48,7 +48,6 @@ from typing import Any
 
 import numpy as np
 
-from uavgnc.core.frames import flu_to_frd
 from uavgnc.core.messages import (
     AttitudeSetpoint,
     CommandKind,
@@ -113,7 +112,7 @@ _COMMANDS: dict[CommandKind, tuple[int, float, float, float]] = {
 def _masked(values: np.ndarray, bits: tuple[int, ...]) -> tuple[list[float], int]:
     """NaN components → 0 and their ignore bits set."""
     out, mask = [], 0
-    for value, bit in zip(values, bits, strict=True):
+    for value, bit in zip(values.tolist(), bits, strict=True):
         if math.isnan(value):
             out.append(0.0)
             mask |= bit
@@ -156,9 +155,9 @@ def _position_target(m: TrajectorySetpoint) -> RosDict:
 
 def _attitude_target(m: AttitudeSetpoint) -> RosDict:
     rate, mask = _masked(m.body_rate, (IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_BODY_YAW_RATE))
-    q = m.orientation
-    if np.isnan(q).any():
-        q, mask = np.array([1.0, 0.0, 0.0, 0.0]), mask | IGNORE_ATTITUDE
+    q = m.orientation.tolist()
+    if any(map(math.isnan, q)):
+        q, mask = [1.0, 0.0, 0.0, 0.0], mask | IGNORE_ATTITUDE
     thrust = m.thrust_normalized
     if math.isnan(thrust):
         thrust, mask = 0.0, mask | IGNORE_THRUST
@@ -172,12 +171,12 @@ def _attitude_target(m: AttitudeSetpoint) -> RosDict:
 
 
 def _rates_setpoint(m: RateSetpoint) -> RosDict:
-    roll, pitch, yaw = flu_to_frd(m.body_rate)
+    roll, pitch, yaw = m.body_rate.tolist()  # FLU → FRD: y and z negated (frames.flu_to_frd)
     return {
         "timestamp": int(m.t_us),
-        "roll": float(roll),
-        "pitch": float(pitch),
-        "yaw": float(yaw),
+        "roll": roll,
+        "pitch": -pitch,
+        "yaw": -yaw,
         # Normalised thrust is unknown here (RateSetpoint carries newtons): NaN, see module docstring.
         "thrust_body": [math.nan, math.nan, math.nan],
         "reset_integral": False,
@@ -188,7 +187,7 @@ def _actuator_motors(m: MotorCommands) -> RosDict:
     n = len(m.control)
     if n > ACTUATOR_MOTORS_NUM_CONTROLS:
         raise ValueError(f"px4_msgs/ActuatorMotors holds {ACTUATOR_MOTORS_NUM_CONTROLS} motors, got {n}")
-    control = [float(c) for c in m.control] + [math.nan] * (ACTUATOR_MOTORS_NUM_CONTROLS - n)
+    control = m.control.tolist() + [math.nan] * (ACTUATOR_MOTORS_NUM_CONTROLS - n)
     return {"timestamp": int(m.t_us), "timestamp_sample": int(m.t_us), "reversible_flags": 0, "control": control}
 
 

@@ -28,11 +28,12 @@ POINT_FIELD_FLOAT32 = 7  # sensor_msgs/PointField.FLOAT32
 
 
 def _imu(m: Imu) -> RosDict:
-    has_q = bool(np.all(np.isfinite(m.orientation)))
+    q = m.orientation.tolist()
+    has_q = all(map(math.isfinite, q))
     q_cov = [0.0] * 9 if has_q else [-1.0] + [0.0] * 8
     return {
         "header": header(m.t_us, m.frame_id),
-        "orientation": quat_xyzw(m.orientation if has_q else np.array([1.0, 0.0, 0.0, 0.0])),
+        "orientation": quat_xyzw(q if has_q else (1.0, 0.0, 0.0, 0.0)),
         "orientation_covariance": q_cov,
         "angular_velocity": xyz(m.angular_velocity),
         "angular_velocity_covariance": [0.0] * 9,

@@ -21,12 +21,14 @@ def header(t_us: int, frame_id: str = "") -> RosDict:
 
 def xyz(v: np.ndarray) -> RosDict:
     """``geometry_msgs/Vector3`` or ``Point`` of a 3-vector."""
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+    x, y, z = v.tolist() if isinstance(v, np.ndarray) else v  # tolist: Python floats without per-item float()
+    return {"x": float(x), "y": float(y), "z": float(z)}
 
 def quat_xyzw(q: np.ndarray) -> RosDict:
     """``geometry_msgs/Quaternion`` of a Hamilton quaternion (w, x, y, z)."""
-    return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
+    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
 
 def covariance(c: np.ndarray | None, n: int) -> list[float]:
     """Row-major ``n × n`` covariance, all zeros (ROS: unknown) when ``c`` is None."""
-    return [0.0] * (n * n) if c is None else [float(v) for v in np.asarray(c, dtype=float).reshape(n * n)]
+    return [0.0] * (n * n) if c is None else np.asarray(c, dtype=float).reshape(n * n).tolist()
