@@ -26,9 +26,8 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import cv2
 import numpy as np
 import typer
 import yaml
@@ -37,13 +36,18 @@ from rich.table import Table
 
 from uavgnc.cli.errors import InputError, fail
 from uavgnc.core.detections import MarkerDetection, QrDetection
-from uavgnc.perception.camera import PinholeCamera
-from uavgnc.perception.markers import MarkerDetector, resolve_dictionary
-from uavgnc.perception.qr import QrDetector
+
+if TYPE_CHECKING:
+    from uavgnc.perception.camera import PinholeCamera
+
+# OpenCV and the detectors are imported inside the functions that use them, so that the command line starts
+# fast (issue 13).
 
 
 def read_image(path: Path) -> np.ndarray:
     """BGR image of a file (any format OpenCV decodes)."""
+    import cv2
+
     try:
         data = path.read_bytes()
     except OSError as exc:
@@ -55,6 +59,10 @@ def read_image(path: Path) -> np.ndarray:
 
 
 def _opencv_yaml(text: str) -> PinholeCamera:
+    import cv2
+
+    from uavgnc.perception.camera import PinholeCamera
+
     fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     try:
         K = fs.getNode("camera_matrix").mat()
@@ -71,6 +79,10 @@ def _opencv_yaml(text: str) -> PinholeCamera:
 
 def load_intrinsics(path: Path) -> PinholeCamera:
     """Camera of an intrinsics file (see the module docstring for the three accepted layouts)."""
+    import cv2
+
+    from uavgnc.perception.camera import PinholeCamera
+
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -162,6 +174,9 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     ) -> None:
         """Detect fiducial markers (ArUco / AprilTag) or QR codes in IMAGE, with poses given intrinsics."""
+        from uavgnc.perception.markers import MarkerDetector, resolve_dictionary
+        from uavgnc.perception.qr import QrDetector
+
         try:
             if marker_size is not None and intrinsics is None:
                 raise InputError("--marker-size needs --intrinsics FILE to compute poses")

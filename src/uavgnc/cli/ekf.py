@@ -16,7 +16,6 @@ import typer
 
 from uavgnc.cli.errors import fail
 from uavgnc.cli.output import finite_metrics, report
-from uavgnc.io.px4_replay import ReplayFormatError, compare, read_change_indication, read_replay, replay
 
 
 def register(app: typer.Typer) -> None:
@@ -30,6 +29,8 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     ) -> None:
         """Replay REPLAY_CSV through EKF2; with --reference, RMS differences to PX4's own estimate."""
+        from uavgnc.io.px4_replay import ReplayFormatError, compare, read_change_indication, read_replay, replay
+
         try:
             rows = read_replay(replay_csv)
             ref = read_change_indication(reference) if reference is not None else None

@@ -11,29 +11,20 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from uavgnc.cli.analysis_commands import register as register_analysis
 from uavgnc.cli.detect import register as register_detect
 from uavgnc.cli.ekf import register as register_ekf
 from uavgnc.cli.errors import InputError, fail
 from uavgnc.cli.mission import register as register_mission
-from uavgnc.cli.output import finite_metrics, report
+from uavgnc.cli.options import explicit_options
+from uavgnc.cli.output import report
 from uavgnc.cli.plan import register as register_plan
-from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.scenario import register as register_scenario
-from uavgnc.cli.sim_localization import explicit_options, run_localization
-from uavgnc.cli.sim_trajectory import run_trajectory
 from uavgnc.cli.vehicle import register as register_vehicle
-from uavgnc.cli.vehicle import resolve_vehicle
-from uavgnc.harness.estimation import ESTIMATORS
-from uavgnc.harness.loop import ClosedLoop, LoopParams
-from uavgnc.harness.metrics import flight_metrics, step_response, yaw_follow_error_deg
-from uavgnc.harness.sensing import SensingParams
-from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.run_folder import RunFolder
-from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
+
+# Every command imports what it runs inside its function (the closed loop pulls in MuJoCo, numba and SciPy:
+# ~1.5 s), so that ``uavgnc --help`` and the light commands start fast (issue 13).
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="uavgnc: guidance, navigation and control for indoor multirotors, in simulation.")
@@ -87,6 +78,8 @@ def sim(
             raise fail("the trajectory scenario needs --waypoints 'x,y,z[,yaw];...' (or a CSV file)")
         if not (math.isfinite(duration) and duration > 0):
             raise fail(f"--duration must be a positive number of seconds, got {duration}")
+        from uavgnc.cli.sim_trajectory import run_trajectory
+
         try:
             metrics = run_trajectory(waypoints, vehicle, arena, duration, out, tilt_max, speed, not as_json)
         except InputError as exc:
@@ -96,6 +89,8 @@ def sim(
     if scenario == "localization":
         if not (math.isfinite(duration) and duration > 0):
             raise fail(f"--duration must be a positive number of seconds, got {duration}")
+        from uavgnc.cli.sim_localization import run_localization
+
         try:
             metrics = run_localization(arena, vehicle, duration, seed, out, altitude, not as_json, scenario_file,
                                        explicit_options(ctx))
@@ -103,46 +98,14 @@ def sim(
             raise fail(str(exc)) from None
         report("uavgnc sim localization", metrics, as_json)
         return
+    from uavgnc.cli.sim_scripted import run_scripted
+
     try:
-        shape = Shape(scenario)
-    except ValueError:
-        choices = ", ".join([*(s.value for s in Shape), "localization", "trajectory"])
-        raise fail(f"unknown scenario {scenario!r}; choose one of {choices}") from None
-    try:
-        spec = resolve_vehicle(vehicle)
+        metrics = run_scripted(scenario, vehicle, arena, duration, seed, out, altitude, angular_rate, sensors,
+                               estimator, not as_json)
     except InputError as exc:
         raise fail(str(exc)) from None
-    vehicle = spec.name
-    if estimator not in ESTIMATORS:
-        raise fail(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
-    sensors = sensors or estimator == "ekf2"  # EKF2 flies on the simulated sensors
-    if not (math.isfinite(duration) and duration > 0):
-        raise fail(f"--duration must be a positive number of seconds, got {duration}")
-    try:
-        arena_spec = load_arena(arena)
-        flight_params = FlightParams(altitude_m=altitude, angular_rate_rad_s=angular_rate)
-    except (ArenaFileError, ValueError, KeyError) as exc:
-        raise fail(str(exc).strip("'\"")) from None
-
-    flight = ScriptedFlight(shape, flight_params)
-    run_dir = RunFolder.create(out, f"{shape.value}-{vehicle}")
-    console = Console(stderr=True)
-    with McapLogger(run_dir.log_mcap) as logger:
-        sensing = SensingParams() if sensors else None  # the black wall's VO zone comes with the arena
-        loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration),
-                          recorders=(logger.record,), sensing=sensing, seed=seed, estimator=estimator)
-        result = run_with_progress(loop.run, f"{shape.value} · {vehicle}", duration, console, not as_json)
-
-    metrics: dict[str, object] = {"scenario": shape.value, "vehicle": vehicle, "arena": arena_spec.name,
-                                  "seed": seed, "estimator": estimator, **flight_metrics(result)}
-    if shape is Shape.STEP and (sr := step_response(result)) is not None:
-        metrics.update(step_settling_time_s=sr.settling_time_s, step_overshoot_pct=sr.overshoot_pct)
-    if shape is Shape.YAW_FOLLOW:
-        metrics["yaw_follow_error_deg"] = yaw_follow_error_deg(result)
-    metrics["run_dir"] = str(run_dir.path)
-    metrics = finite_metrics(metrics)
-    run_dir.write_metrics(metrics)
-    report(f"uavgnc sim {shape.value}", metrics, as_json)
+    report(f"uavgnc sim {metrics['scenario']}", metrics, as_json)
 
 
 register_analysis(app)

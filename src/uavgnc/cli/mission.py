@@ -16,26 +16,24 @@ import dataclasses
 import logging
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
 from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.options import explicit_options
 from uavgnc.cli.output import report
 from uavgnc.cli.progress import run_with_progress
-from uavgnc.cli.sim_localization import explicit_options
-from uavgnc.harness.ldc2021_referee import contest_score
-from uavgnc.harness.ldc2021_round import RoundError
-from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams, build_ldc2021_round
-from uavgnc.harness.scenario_run import Ldc2021Rounds, Scenario, ldc2021_run_params, round_seeds
-from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.run_folder import RunFolder
-from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario
+
+if TYPE_CHECKING:
+    from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams
+    from uavgnc.harness.scenario_run import Scenario
+
+# The harness (MuJoCo, numba, SciPy) is imported inside the functions that fly, so that the command line starts
+# fast (issue 13).
 
 SHEET_KEYS = ("score", "max_achievable", "landings_attempted", "landings_valid", "crashed", "picture_readable",
               "picture_time_s", "reward_true", "reward_read", "sequence", "battery_used", "duration_s",
@@ -50,6 +48,14 @@ def _world(built: Ldc2021RoundRun) -> dict[str, Any]:
 
 def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_progress: bool) -> dict[str, Any]:
     """Fly one round, write its run folder and return its metrics."""
+    import numpy as np
+
+    from uavgnc.harness.ldc2021_round import RoundError
+    from uavgnc.harness.ldc2021_run import build_ldc2021_round
+    from uavgnc.io.arena_yaml import ArenaFileError, load_arena
+    from uavgnc.io.mcap_log import McapLogger
+    from uavgnc.io.run_folder import RunFolder
+
     try:
         spec = load_arena(arena)
         built = build_ldc2021_round(spec, seed, params)
@@ -82,6 +88,9 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
 
 def fly_scenario(s: Scenario, out: Path, show_progress: bool) -> dict[str, Any]:
     """Fly the rounds of an ``ldc2021`` scenario (seeds base … base + rounds − 1); returns the summary."""
+    from uavgnc.harness.ldc2021_referee import contest_score
+    from uavgnc.harness.scenario_run import ldc2021_run_params, round_seeds
+
     params = ldc2021_run_params(s)
     results = [fly_round(s.arena, seed, params, out, show_progress) for seed in round_seeds(s)]
     total = contest_score([r["score"] for r in results]) if len(results) > 1 else results[0]["score"]
@@ -95,6 +104,9 @@ def fly_scenario(s: Scenario, out: Path, show_progress: bool) -> dict[str, Any]:
 def ldc2021_scenario(scenario: str | None, explicit: frozenset[str], options: dict[str, Any]) -> Scenario:
     """The scenario an ``ldc2021`` command flies: ``scenario`` (default: the built-in ``ldc2021``, then with every
     option applied) with the ``explicit`` options of ``options`` applied."""
+    from uavgnc.harness.scenario_run import Ldc2021Rounds
+    from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario
+
     try:
         base = load_scenario(scenario or "ldc2021")
     except ScenarioFileError as exc:

@@ -21,7 +21,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
@@ -29,14 +29,20 @@ from rich.console import Console
 from rich.table import Table
 
 from uavgnc.cli.errors import fail
-from uavgnc.guidance.movingai import MapFormatError, Scenario, read_benchmark
-from uavgnc.guidance.search import GridGraph, GridSearch, PlanningError, SearchParams
+
+if TYPE_CHECKING:
+    from uavgnc.guidance.movingai import Scenario
+
+# The grid search (numba kernels) is imported inside the functions that run it, so that the command line
+# starts fast (issue 13).
 
 
 def run_bench(occupancy: np.ndarray, scenarios: list[Scenario], weight: float, scen_name: str = "scen",
               warn: Any = None) -> dict[str, Any]:
     """Solve every scenario; the bench summary (the ``--json`` object). Raises ``PlanningError`` naming the
     scenario line for a start or goal outside the map or blocked."""
+    from uavgnc.guidance.search import GridGraph, GridSearch, PlanningError, SearchParams
+
     solver = GridSearch(GridGraph(occupancy), SearchParams(weight))
     times_ms: list[float] = []
     solved = mismatches = 0
@@ -80,6 +86,9 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     ) -> None:
         """Run A* on every scenario of a Moving AI benchmark and compare with the optimal lengths."""
+        from uavgnc.guidance.movingai import MapFormatError, read_benchmark
+        from uavgnc.guidance.search import PlanningError
+
         try:
             if not (math.isfinite(weight) and weight >= 1.0):
                 raise ValueError(f"--weight must be a finite number >= 1, got {weight}")

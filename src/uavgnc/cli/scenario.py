@@ -19,12 +19,15 @@ from rich.table import Table
 from uavgnc.cli.errors import InputError, fail
 from uavgnc.cli.mission import fly_scenario, print_sheet
 from uavgnc.cli.output import report
-from uavgnc.cli.sim_localization import fly_localization, load_scenario_option
-from uavgnc.io.scenario_yaml import ScenarioFileError, list_scenarios, load_scenario, scenario_text
+
+# Scenario files are validated against the harness' types (MuJoCo, numba, SciPy): imported inside the commands,
+# so that the command line starts fast (issue 13).
 
 
 def run_scenario_file(name_or_path: str, out: Path, show_progress: bool) -> dict[str, Any]:
     """Load and fly a scenario; returns its metrics (a localization flight's, or the rounds' summary)."""
+    from uavgnc.cli.sim_localization import fly_localization, load_scenario_option
+
     s = load_scenario_option(name_or_path)
     if s.mission.program == "localization":
         return fly_localization(s, out, show_progress)
@@ -40,6 +43,8 @@ def register(app: typer.Typer) -> None:
     @scenario_app.command("list")
     def list_(as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False) -> None:
         """List the built-in scenarios (print one with ``uavgnc scenario show NAME``)."""
+        from uavgnc.io.scenario_yaml import list_scenarios, load_scenario
+
         rows = {}
         for name in list_scenarios():
             s = load_scenario(name)
@@ -59,6 +64,8 @@ def register(app: typer.Typer) -> None:
     @scenario_app.command("show")
     def show(name: Annotated[str, typer.Argument(help="a built-in scenario name or a scenario file")]) -> None:
         """Print a scenario's YAML (``> my.yaml`` gives an editable copy for ``--scenario my.yaml``)."""
+        from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario, scenario_text
+
         try:
             load_scenario(name)
             _, text = scenario_text(name)

@@ -18,7 +18,6 @@ import dataclasses
 import logging
 from pathlib import Path
 
-import click
 from rich.console import Console
 
 from uavgnc.cli.errors import InputError
@@ -33,12 +32,6 @@ FALLBACK_SCENARIO = "ldc-localization"
 """The scenario an arena without a built-in localization scenario flies (the marker-map KF)."""
 
 _OPTIONS = ("arena", "vehicle", "duration", "seed", "altitude")
-
-
-def explicit_options(ctx: click.Context) -> frozenset[str]:
-    """The parameters of a command given on the command line (not left at their defaults)."""
-    return frozenset(name for name in ctx.params
-                     if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE)
 
 
 def load_scenario_option(name_or_path: str) -> Scenario:

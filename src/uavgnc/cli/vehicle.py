@@ -10,19 +10,25 @@ prints one line ``uavgnc: error: <file>: <field> <reason>, got <value>`` and exi
 from __future__ import annotations
 
 import sys
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from uavgnc.cli.errors import InputError, fail
 from uavgnc.cli.output import report
-from uavgnc.io.vehicle_yaml import VehicleFileError, dump_vehicle, list_vehicles, load_vehicle
-from uavgnc.sim.vehicles import VehicleSpec, builtin_vehicle_text
+
+if TYPE_CHECKING:
+    from uavgnc.sim.vehicles import VehicleSpec
+
+# Vehicle files are validated by the simulator's types (``uavgnc.sim`` pulls in OpenCV): imported inside the
+# functions, so that the command line starts fast (issue 13).
 
 
 def resolve_vehicle(name_or_path: str | None, default: str = "rog2") -> VehicleSpec:
     """The vehicle of a ``--vehicle NAME|FILE`` option (``default`` when None); ``InputError`` naming the file,
     field and value when it is bad."""
+    from uavgnc.io.vehicle_yaml import VehicleFileError, load_vehicle
+
     try:
         return load_vehicle(name_or_path if name_or_path is not None else default)
     except VehicleFileError as exc:
@@ -37,6 +43,8 @@ def register(app: typer.Typer) -> None:
     @vehicle_app.command("list")
     def list_(as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False) -> None:
         """List the built-in vehicles (print one with ``uavgnc vehicle show NAME``)."""
+        from uavgnc.io.vehicle_yaml import list_vehicles, load_vehicle
+
         rows = {}
         for name in list_vehicles():
             v = load_vehicle(name)
@@ -56,6 +64,9 @@ def register(app: typer.Typer) -> None:
     def show(name: Annotated[str, typer.Argument(metavar="NAME|FILE", help="built-in vehicle or a YAML file")]
              ) -> None:
         """Print a vehicle's YAML file (``> my.yaml`` gives an editable copy)."""
+        from uavgnc.io.vehicle_yaml import dump_vehicle, list_vehicles
+        from uavgnc.sim.vehicles import builtin_vehicle_text
+
         try:
             spec = resolve_vehicle(name)
         except InputError as exc:
