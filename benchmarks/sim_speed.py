@@ -5,12 +5,17 @@ Both simulators fly the thesis' Table 3.1 circle (R = 1 m, 0.6 rad/s) in the sam
 * uavgnc: MuJoCo at 1 kHz, rate/attitude loop 250 Hz, position loop 50 Hz, companion 50 Hz, no logging;
 * uavgnc + MCAP log: the same with every bus message written to an MCAP file;
 * dynamics only: MuJoCo with the motor model, constant hover commands (the floor of our cost);
-* with sensors: the closed loop plus the vehicle's sensor suite (IMU, VO, range, flow), then also its
-  rendered cameras (JPEG-encoded) and ZED point clouds;
+* with sensors: the closed loop plus the vehicle's sensor suite (IMU, VO, range, flow) on the ground-truth
+  estimator, the same with EKF2 estimating from those sensors (issue 13's "sensors + EKF2" figure), then also
+  its rendered cameras (JPEG-encoded) and ZED point clouds;
 * RotorPy (if installed: ``pip install rotorpy``): its ``Environment`` with the Crazyflie parameters and its
   SE(3) controller at ``sim_rate`` 100 Hz (its default) and 250 Hz (our control rate).
 
-Usage: ``python benchmarks/sim_speed.py [--duration 60] [--vehicle rog2] [--json]``.
+Each figure is the best of ``--repeat`` runs (the machine's other load only ever slows a run down) and is
+printed next to its goal (issue 13). The dynamics-only figure is the ceiling of every closed loop at MuJoCo's
+1 kHz step: the closed loop adds the flight controller's Python to it.
+
+Usage: ``python benchmarks/sim_speed.py [--duration 60] [--repeat 3] [--vehicle rog2] [--json]``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import json
 import os
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -49,10 +55,12 @@ def uavgnc_closed_loop(duration_s: float, vehicle: str, log: bool) -> float:
         return result.simulated_s / (time.perf_counter() - t0)  # includes closing the log
 
 
-def uavgnc_with_sensors(duration_s: float, vehicle: str, cameras: bool) -> float:
-    """Real-time factor of the closed loop with the vehicle's sensor suite (and rendered cameras)."""
+def uavgnc_with_sensors(duration_s: float, vehicle: str, cameras: bool, estimator: str = "ground-truth") -> float:
+    """Real-time factor of the closed loop with the vehicle's sensor suite (and rendered cameras), flown on
+    ``estimator``."""
     loop = ClosedLoop(load_arena("ldc"), vehicle_spec(vehicle), ScriptedFlight(Shape.CIRCLE),
-                      LoopParams(duration_s=duration_s), sensing=SensingParams(cameras=cameras), seed=0)
+                      LoopParams(duration_s=duration_s), sensing=SensingParams(cameras=cameras), seed=0,
+                      estimator=estimator)
     return loop.run().real_time_factor
 
 
@@ -92,26 +100,37 @@ def rotorpy_circle(duration_s: float, sim_rate_hz: int) -> float | None:
     return duration_s / (time.perf_counter() - t0)
 
 
+GOALS = {"uavgnc_closed_loop_rtf": (">=", 200.0), "ratio_vs_rotorpy_100hz": (">=", 25.0),
+         "uavgnc_closed_loop_sensors_ekf2_rtf": (">=", 50.0)}
+
+
+def best_of(repeat: int, run: Callable[[], float | None]) -> float | None:
+    """The largest of ``repeat`` figures (None if the run is unavailable)."""
+    values = [v for v in (run() for _ in range(repeat)) if v is not None]
+    return max(values) if values else None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run")
     parser.add_argument("--rotorpy-duration", type=float, default=20.0, help="simulated seconds for RotorPy")
     parser.add_argument("--sensors-duration", type=float, default=10.0, help="simulated seconds with sensors")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per figure (the best is kept)")
     parser.add_argument("--vehicle", default="rog2")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, as the goal states
-
+    n, d, ds, v = args.repeat, args.duration, args.sensors_duration, args.vehicle
     figures: dict[str, float | None] = {
-        "uavgnc_closed_loop_rtf": uavgnc_closed_loop(args.duration, args.vehicle, log=False),
-        "uavgnc_closed_loop_with_mcap_rtf": uavgnc_closed_loop(args.duration, args.vehicle, log=True),
-        "uavgnc_dynamics_only_rtf": uavgnc_dynamics_only(args.duration, args.vehicle),
-        "uavgnc_closed_loop_sensors_rtf": uavgnc_with_sensors(args.sensors_duration, args.vehicle, cameras=False),
-        "uavgnc_closed_loop_sensors_cameras_rtf": uavgnc_with_sensors(args.sensors_duration, args.vehicle,
-                                                                      cameras=True),
-        "rotorpy_100hz_rtf": rotorpy_circle(args.rotorpy_duration, 100),
-        "rotorpy_250hz_rtf": rotorpy_circle(args.rotorpy_duration, 250),
+        "uavgnc_dynamics_only_rtf": best_of(n, lambda: uavgnc_dynamics_only(d, v)),
+        "uavgnc_closed_loop_rtf": best_of(n, lambda: uavgnc_closed_loop(d, v, log=False)),
+        "uavgnc_closed_loop_with_mcap_rtf": best_of(n, lambda: uavgnc_closed_loop(d, v, log=True)),
+        "uavgnc_closed_loop_sensors_rtf": best_of(n, lambda: uavgnc_with_sensors(ds, v, cameras=False)),
+        "uavgnc_closed_loop_sensors_ekf2_rtf": best_of(n, lambda: uavgnc_with_sensors(ds, v, False, "ekf2")),
+        "uavgnc_closed_loop_sensors_cameras_rtf": best_of(1, lambda: uavgnc_with_sensors(ds, v, cameras=True)),
+        "rotorpy_100hz_rtf": best_of(n, lambda: rotorpy_circle(args.rotorpy_duration, 100)),
+        "rotorpy_250hz_rtf": best_of(n, lambda: rotorpy_circle(args.rotorpy_duration, 250)),
     }
     ours = figures["uavgnc_closed_loop_rtf"]
     for rate in ("100hz", "250hz"):
@@ -120,10 +139,13 @@ def main() -> None:
     if args.json:
         print(json.dumps(figures))
         return
-    print(f"{'figure':40s} {'value':>10s}")
+    print(f"{'figure':40s} {'value':>9s}   goal")
     for key, value in figures.items():
-        print(f"{key:40s} {'n/a' if value is None else f'{value:10.1f}'}")
-    print("goals: closed loop >= 200x real time; >= 10x faster than RotorPy")
+        op, goal = GOALS.get(key, ("", None))
+        met = "" if goal is None or value is None else \
+            ("met" if (value >= goal if op == ">=" else value <= goal) else "NOT met")
+        shown = "n/a" if value is None else f"{value:9.1f}"
+        print(f"{key:40s} {shown:>9s}   {op} {goal if goal is not None else ''} {met}")
 
 
 if __name__ == "__main__":
