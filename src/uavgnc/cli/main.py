@@ -1,7 +1,7 @@
 """The ``uavgnc`` command line.
 
 Errors in the input (an unknown vehicle, arena or scenario, a malformed arena file, a negative duration)
-print one line ``uavgnc: error: ...`` on stderr and exit with code 2.
+print one line ``uavgnc: error: ...`` on stderr and exit with code 2; ``cli.errors`` lists every exit code.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import typer
 from uavgnc.cli.analysis_commands import register as register_analysis
 from uavgnc.cli.detect import register as register_detect
 from uavgnc.cli.ekf import register as register_ekf
-from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.errors import InputError, OneLineErrors, fail
 from uavgnc.cli.mission import register as register_mission
 from uavgnc.cli.options import explicit_options
 from uavgnc.cli.output import report
@@ -26,12 +26,24 @@ from uavgnc.cli.vehicle import register as register_vehicle
 # Every command imports what it runs inside its function (the closed loop pulls in MuJoCo, numba and SciPy:
 # ~1.5 s), so that ``uavgnc --help`` and the light commands start fast (issue 13).
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+app = typer.Typer(cls=OneLineErrors, add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,  # plain help: rich would read the units [s], [m], [deg] as markup
                   help="uavgnc: guidance, navigation and control for indoor multirotors, in simulation.")
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"uavgnc {version('uavgnc')}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    _version: Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True,
+                                           help="print the version and exit")] = False,
+) -> None:
     """uavgnc: guidance, navigation and control for indoor multirotors, in simulation."""
 
 
