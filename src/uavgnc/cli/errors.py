@@ -84,7 +84,7 @@ class OneLineErrors(TyperGroup):
             if isinstance(exc, click_errors.UsageError) and exc.ctx is not None:
                 hint = f" (see '{exc.ctx.command_path} --help')"
             return _error(f"{one_line(exc.format_message())}{hint}", EXIT_BAD_INPUT)
-        except (click_errors.Abort, typer.Abort):
+        except typer.Abort:
             return _error("interrupted", EXIT_SIGINT)
         except InputError as exc:
             return _error(one_line(message_of(exc)), EXIT_BAD_INPUT)

@@ -110,14 +110,25 @@ def sim(
             raise fail(str(exc)) from None
         report("uavgnc sim localization", metrics, as_json)
         return
+    from uavgnc.cli.run_session import exit_code
     from uavgnc.cli.sim_scripted import run_scripted
 
-    try:
-        metrics = run_scripted(scenario, vehicle, arena, duration, seed, out, altitude, angular_rate, sensors,
-                               estimator, not as_json)
-    except InputError as exc:
-        raise fail(str(exc)) from None
+    refuse_unused(ctx, scenario, used={"vehicle", "arena", "duration", "seed", "out", "sensors",
+                                                          "estimator", "as_json", "altitude"}
+                  | ({"angular_rate"} if scenario in ("circle", "figure8", "yaw-follow") else set()))
+    metrics, session = run_scripted(scenario, vehicle, arena, duration, seed, out, altitude, angular_rate, sensors,
+                                    estimator, not as_json)
     report(f"uavgnc sim {metrics['scenario']}", metrics, as_json)
+    if code := exit_code([session]):
+        raise typer.Exit(code)
+
+
+def refuse_unused(ctx: typer.Context, scenario: str, used: set[str]) -> None:
+    """``InputError`` for an option given on the command line that ``scenario`` does not use (never ignored)."""
+    unused = [p for p in ctx.command.params
+              if p.name in explicit_options(ctx) and p.name not in used | {"scenario"} and p.opts]
+    if unused:
+        raise InputError(f"sim {scenario} does not use {', '.join(p.opts[0] for p in unused)}")
 
 
 register_analysis(app)

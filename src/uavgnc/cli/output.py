@@ -30,5 +30,7 @@ def report(title: str, metrics: dict[str, object], as_json: bool) -> None:
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in metrics.items():
+        if isinstance(value, dict):  # provenance and other nested records: in metrics.json and --json
+            continue
         table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
     Console().print(table)

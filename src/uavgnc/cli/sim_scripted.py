@@ -11,26 +11,28 @@ from pathlib import Path
 
 from rich.console import Console
 
-from uavgnc.cli.errors import InputError
+from uavgnc.cli.errors import InputError, message_of
 from uavgnc.cli.output import finite_metrics
 from uavgnc.cli.progress import run_with_progress
+from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.cli.vehicle import resolve_vehicle
 from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams
 from uavgnc.harness.metrics import flight_metrics, step_response, yaw_follow_error_deg
+from uavgnc.harness.request_checks import shape_problem
 from uavgnc.harness.sensing import SensingParams
 from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.run_folder import RunFolder
 from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
 
 
 def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: float, seed: int, out: Path,
                  altitude_m: float, angular_rate_rad_s: float, sensors: bool, estimator: str,
-                 show_progress: bool) -> dict[str, object]:
-    """Fly the scripted ``scenario`` (a ``Shape`` value) and return its metrics (also written to the run folder
-    with the log); ``InputError`` naming the option for a bad scenario, vehicle, estimator, duration or arena.
-    EKF2 flies on the simulated sensors (``sensors`` is then implied)."""
+                 show_progress: bool) -> tuple[dict[str, object], RunSession]:
+    """Fly the scripted ``scenario`` (a ``Shape`` value); returns its metrics (also written to the run folder
+    with the log) and the run's session. ``InputError`` naming the option for a bad scenario, vehicle,
+    estimator, duration, seed or arena, and for a flight the arena or the vehicle cannot hold (outside the
+    walls, into a box, above the ceiling, beyond the speed and tilt limits). EKF2 flies on the simulated
+    sensors (``sensors`` is then implied)."""
     try:
         shape = Shape(scenario)
     except ValueError:
@@ -40,21 +42,28 @@ def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: flo
     if estimator not in ESTIMATORS:
         raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     sensors = sensors or estimator == "ekf2"
-    if not (math.isfinite(duration_s) and duration_s > 0):
-        raise InputError(f"--duration must be a positive number of seconds, got {duration_s}")
+    check_duration(duration_s)
+    check_seed(seed)
+    for option, value in (("--altitude", altitude_m), ("--angular-rate", angular_rate_rad_s)):
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"{option} must be a positive number, got {value}")
     try:
         arena_spec = load_arena(arena)
         flight_params = FlightParams(altitude_m=altitude_m, angular_rate_rad_s=angular_rate_rad_s)
     except (ArenaFileError, ValueError, KeyError) as exc:
-        raise InputError(str(exc).strip("'\"")) from None
+        raise InputError(message_of(exc)) from None
+    if (why := shape_problem(shape, flight_params, arena_spec)) is not None:
+        raise InputError(f"cannot fly {shape.value} in arena {arena_spec.name!r}: {why}")
 
     flight = ScriptedFlight(shape, flight_params)
-    run_dir = RunFolder.create(out, f"{shape.value}-{spec.name}")
+    session = RunSession(out, f"{shape.value}-{spec.name}", seed,
+                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name)})
     console = Console(stderr=True)
-    with McapLogger(run_dir.log_mcap) as logger:
+    with session.flying() as run_dir:
         sensing = SensingParams() if sensors else None  # the black wall's VO zone comes with the arena
         loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s),
-                          recorders=(logger.record,), sensing=sensing, seed=seed, estimator=estimator)
+                          recorders=(session.record,), sensing=sensing, seed=seed, estimator=estimator)
+        session.stop_with(loop.request_stop)
         result = run_with_progress(loop.run, f"{shape.value} · {spec.name}", duration_s, console, show_progress)
 
     metrics: dict[str, object] = {"scenario": shape.value, "vehicle": spec.name, "arena": arena_spec.name,
@@ -64,6 +73,4 @@ def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: flo
     if shape is Shape.YAW_FOLLOW:
         metrics["yaw_follow_error_deg"] = yaw_follow_error_deg(result)
     metrics["run_dir"] = str(run_dir.path)
-    metrics = finite_metrics(metrics)
-    run_dir.write_metrics(metrics)
-    return metrics
+    return finite_metrics(session.write_metrics(metrics)), session

@@ -371,6 +371,10 @@ class ClosedLoop:
         return TFMessage(t_us, edges)
 
     # --- run ---------------------------------------------------------------------------------------
+    def request_stop(self) -> None:
+        """End :meth:`run` after the chunk it is in (safe from a signal handler: it only sets a flag)."""
+        self._stop = True
+
     def run(self, progress: Callable[[float, float], None] | None = None, chunk_s: float = 1.0) -> RunResult:
         """Simulate ``loop.duration_s`` (or until a crash, or until shortly after the companion finishes).
 

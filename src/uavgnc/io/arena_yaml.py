@@ -158,8 +158,9 @@ def _parse(source: str, data: dict[str, Any]) -> ArenaSpec:
     kwargs: dict[str, Any] = {k: data[k] for k in ("name", "description", "size_m", "nets", "black_wall",
                                                    "start_position",
                                                    "start_yaw_rad", "aruco_dictionary") if k in data}
-    if "name" not in kwargs:
-        raise ArenaFileError(f"{source}: name is required (missing)")
+    for key, what in (("name", "the arena's name"), ("size_m", "[x, y, z] extents in m")):
+        if key not in kwargs:
+            raise ArenaFileError(f"{source}: {key} is required (missing): {what}")
     kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in kwargs.items()}
     if "lights" in data:
         kwargs["lights"] = tuple(lights)
@@ -181,6 +182,8 @@ def _parse(source: str, data: dict[str, Any]) -> ArenaSpec:
     except SpecError as e:
         field = {"net_rgba": "net.rgba", "net_thickness_m": "net.thickness_m"}.get(e.field, e.field)
         raise ArenaFileError(f"{source}: {field} {e.reason}, got {e.value!r}") from e
+    except (TypeError, ValueError) as e:  # a value of the wrong kind that the field checks did not name
+        raise ArenaFileError(f"{source}: {e}") from e
 
 
 def _place_on_box(source: str, path: str, pad: dict[str, Any], boxes: list[BoxObstacle]) -> dict[str, Any]:

@@ -41,6 +41,8 @@ def read_named(name_or_path: str | os.PathLike[str], folder: str, kind: str, err
             return str(p), p.read_text(encoding="utf-8")
         except OSError as e:
             raise error(f"{p}: cannot read the {kind} file: {e.strerror or e}") from e
+        except UnicodeDecodeError as e:
+            raise error(f"{p}: the {kind} file is not UTF-8 text (byte {e.start} is {e.object[e.start]:#04x})") from e
     entry = builtin_dir(folder) / f"{s}.yaml"
     if not entry.is_file():
         raise error(f"unknown {kind} {s!r}; built-in {kind}s: {', '.join(choices or builtin_names(folder))} "
