@@ -116,3 +116,12 @@ def test_bad_parameters_are_named():
         ViewCamera(fov_margin_rad=1.0)
     with pytest.raises(ValueError, match="coverage_goal"):
         ViewPlanParams(coverage_goal=1.5)
+
+
+def test_an_arena_without_boxes_needs_no_views():
+    """No box, no face to see (FlyART): no view is planned and the coverage is complete, instead of a reshape
+    error (issue 14: ``sim localization --arena flyart``)."""
+    empty = face_samples([], LOWER, UPPER, 0.25)
+    plan = plan_views(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]), np.array([0.0, math.pi]), empty, [])
+    assert len(empty) == 0 and plan.views.shape == (0, 4) and plan.gains == ()
+    assert plan.coverage == 1.0 and plan.coverable_share == 1.0

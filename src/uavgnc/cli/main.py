@@ -6,7 +6,6 @@ print one line ``uavgnc: error: ...`` on stderr and exit with code 2; ``cli.erro
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -88,27 +87,30 @@ def sim(
     if scenario == "trajectory":
         if waypoints is None:
             raise fail("the trajectory scenario needs --waypoints 'x,y,z[,yaw];...' (or a CSV file)")
-        if not (math.isfinite(duration) and duration > 0):
-            raise fail(f"--duration must be a positive number of seconds, got {duration}")
+        from uavgnc.cli.run_session import exit_code
         from uavgnc.cli.sim_trajectory import run_trajectory
 
-        try:
-            metrics = run_trajectory(waypoints, vehicle, arena, duration, out, tilt_max, speed, not as_json)
-        except InputError as exc:
-            raise fail(str(exc)) from None
+        refuse_unused(ctx, scenario, used={"waypoints", "vehicle", "arena", "duration", "seed", "out", "sensors",
+                                           "estimator", "as_json", "tilt_max", "speed"})
+        metrics, session = run_trajectory(waypoints, vehicle, arena, duration, out, tilt_max, speed, not as_json,
+                                          seed, sensors, estimator)
         report("uavgnc sim trajectory", metrics, as_json)
+        if code := exit_code([session]):
+            raise typer.Exit(code)
         return
     if scenario == "localization":
-        if not (math.isfinite(duration) and duration > 0):
-            raise fail(f"--duration must be a positive number of seconds, got {duration}")
+        from uavgnc.cli.run_session import exit_code
         from uavgnc.cli.sim_localization import run_localization
 
-        try:
-            metrics = run_localization(arena, vehicle, duration, seed, out, altitude, not as_json, scenario_file,
-                                       explicit_options(ctx))
-        except InputError as exc:
-            raise fail(str(exc)) from None
+        refuse_unused(ctx, scenario, used={"vehicle", "arena", "duration", "seed", "out", "altitude", "as_json",
+                                           "scenario_file"})
+        given = explicit_options(ctx)
+        metrics, session = run_localization(arena, vehicle, duration, seed, out,
+                                            altitude if "altitude" in given else None, not as_json, scenario_file,
+                                            given)
         report("uavgnc sim localization", metrics, as_json)
+        if code := exit_code([session]):
+            raise typer.Exit(code)
         return
     from uavgnc.cli.run_session import exit_code
     from uavgnc.cli.sim_scripted import run_scripted

@@ -23,12 +23,13 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.errors import InputError, fail, message_of
 from uavgnc.cli.options import explicit_options
 from uavgnc.cli.output import report
 from uavgnc.cli.progress import run_with_progress
 
 if TYPE_CHECKING:
+    from uavgnc.cli.run_session import RunSession
     from uavgnc.harness.ldc2021_run import Ldc2021RoundRun, Ldc2021RunParams
     from uavgnc.harness.scenario_run import Scenario
 
@@ -46,26 +47,30 @@ def _world(built: Ldc2021RoundRun) -> dict[str, Any]:
             "pads": [(p.name, p.center_xy, p.size) for p in a.pads], "regions": list(built.round.regions)}
 
 
-def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_progress: bool) -> dict[str, Any]:
-    """Fly one round, write its run folder and return its metrics."""
+def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_progress: bool,
+              scenario_input: str | None = None) -> tuple[dict[str, Any], RunSession]:
+    """Fly one round, write its run folder; returns its metrics and the round's session."""
     import numpy as np
 
+    from uavgnc.cli.run_session import RunSession
     from uavgnc.harness.ldc2021_round import RoundError
     from uavgnc.harness.ldc2021_run import build_ldc2021_round
     from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-    from uavgnc.io.mcap_log import McapLogger
-    from uavgnc.io.run_folder import RunFolder
 
     try:
         spec = load_arena(arena)
         built = build_ldc2021_round(spec, seed, params)
     except (ArenaFileError, RoundError, ValueError, KeyError) as exc:
-        raise InputError(str(exc)) from None
-    run_dir = RunFolder.create(out, f"ldc2021-{spec.name}-seed{seed}")
+        raise InputError(message_of(exc)) from None
+    inputs = {"arena": ("arenas", arena), "vehicle": ("vehicles", params.vehicle)}
+    if scenario_input is not None:
+        inputs["scenario"] = ("scenarios", scenario_input)
+    session = RunSession(out, f"ldc2021-{spec.name}-seed{seed}", seed, inputs)
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     loop = built.run.loop
-    with McapLogger(run_dir.log_mcap) as logger:
-        loop.bus.add_recorder(logger.record)
+    with session.flying() as run_dir:
+        loop.bus.add_recorder(session.record)
+        session.stop_with(loop.request_stop)
         result, _, metrics = run_with_progress(built.fly, f"LDC 2021 · seed {seed}", params.duration_s,
                                                Console(stderr=True), show_progress)
     m = built.mission
@@ -82,23 +87,31 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
                        [(0.0, "takeoff"), *((t.t_us * 1e-6, t.state) for t in m.transitions)], _world(built),
                        maps, m.robot_sightings, m.intruder_track)
     metrics = {"arena": spec.name, "seed": seed, **metrics, "run_dir": str(run_dir.path)}
-    run_dir.write_metrics(metrics)
-    return metrics
+    return session.write_metrics(metrics), session
 
 
-def fly_scenario(s: Scenario, out: Path, show_progress: bool) -> dict[str, Any]:
-    """Fly the rounds of an ``ldc2021`` scenario (seeds base … base + rounds − 1); returns the summary."""
+def fly_scenario(s: Scenario, out: Path, show_progress: bool,
+                 scenario_input: str | None = None) -> tuple[dict[str, Any], list[RunSession]]:
+    """Fly the rounds of an ``ldc2021`` scenario (seeds base … base + rounds − 1); returns the summary and the
+    rounds' sessions. A round stopped by a signal is the last one flown (the summary says so)."""
     from uavgnc.harness.ldc2021_referee import contest_score
     from uavgnc.harness.scenario_run import ldc2021_run_params, round_seeds
 
     params = ldc2021_run_params(s)
-    results = [fly_round(s.arena, seed, params, out, show_progress) for seed in round_seeds(s)]
+    results, sessions = [], []
+    for seed in round_seeds(s):
+        metrics, session = fly_round(s.arena, seed, params, out, show_progress, scenario_input)
+        results.append(metrics)
+        sessions.append(session)
+        if session.stopped_early:
+            break
     total = contest_score([r["score"] for r in results]) if len(results) > 1 else results[0]["score"]
     best_max = sum(sorted((r["max_achievable"] for r in results), reverse=True)[:3])
-    return {"scenario_name": s.name, "rounds": len(results), "contest_score": total,
-            "contest_max_achievable": best_max,
-            **({k: results[0][k] for k in SHEET_KEYS} if len(results) == 1 else {}),
-            "round_results": [{k: r[k] for k in ("seed", *SHEET_KEYS, "run_dir")} for r in results]}
+    summary = {"scenario_name": s.name, "rounds": len(results), "contest_score": total,
+               "contest_max_achievable": best_max, "stopped_early": sessions[-1].stopped_early,
+               **({k: results[0][k] for k in SHEET_KEYS} if len(results) == 1 else {}),
+               "round_results": [{k: r[k] for k in ("seed", *SHEET_KEYS, "run_dir")} for r in results]}
+    return summary, sessions
 
 
 def ldc2021_scenario(scenario: str | None, explicit: frozenset[str], options: dict[str, Any]) -> Scenario:
@@ -184,20 +197,20 @@ def register(app: typer.Typer) -> None:
                 collab = tuple(int(v) for v in collaborative.split(","))
             except ValueError:
                 raise fail(f"--collaborative must be two integer ids like 21,24, got {collaborative!r}") from None
-        if out.exists() and not out.is_dir():
-            raise fail(f"--out {str(out)!r} is a file, not a folder")
+        from uavgnc.cli.run_session import check_out_folder, exit_code
+
+        check_out_folder(out)
         explicit = explicit_options(ctx)
         options = {"arena": arena, "rounds": rounds, "seed": seed, "perception": perception, "duration": duration,
                    "takeoff_pad": takeoff_pad, "reward": reward, "collaborative": collab}
-        try:
-            summary = fly_scenario(ldc2021_scenario(scenario, explicit, options), out, not as_json)
-        except InputError as exc:
-            raise fail(str(exc)) from None
+        summary, sessions = fly_scenario(ldc2021_scenario(scenario, explicit, options), out, not as_json, scenario)
         results = summary["round_results"]
         total = summary["contest_score"]
         if as_json:
             report("uavgnc mission ldc2021", summary, True)
-            return
-        print_sheet(results, Console())
-        Console().print(f"contest score {total} (best {min(3, len(results))} rounds); reports: "
-                        + ", ".join(str(Path(r['run_dir']) / 'report.html') for r in results))
+        else:
+            print_sheet(results, Console())
+            Console().print(f"contest score {total} (best {min(3, len(results))} rounds); reports: "
+                            + ", ".join(str(Path(r['run_dir']) / 'report.html') for r in results))
+        if code := exit_code(sessions):
+            raise typer.Exit(code)

@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.errors import fail
 from uavgnc.cli.mission import fly_scenario, print_sheet
 from uavgnc.cli.output import report
 
@@ -24,14 +24,18 @@ from uavgnc.cli.output import report
 # so that the command line starts fast (issue 13).
 
 
-def run_scenario_file(name_or_path: str, out: Path, show_progress: bool) -> dict[str, Any]:
-    """Load and fly a scenario; returns its metrics (a localization flight's, or the rounds' summary)."""
+def run_scenario_file(name_or_path: str, out: Path, show_progress: bool) -> tuple[dict[str, Any], list[Any]]:
+    """Load and fly a scenario; returns its metrics (a localization flight's, or the rounds' summary) and the
+    runs' sessions."""
+    from uavgnc.cli.run_session import check_out_folder
     from uavgnc.cli.sim_localization import fly_localization, load_scenario_option
 
+    check_out_folder(out)
     s = load_scenario_option(name_or_path)
     if s.mission.program == "localization":
-        return fly_localization(s, out, show_progress)
-    return fly_scenario(s, out, show_progress)
+        metrics, session = fly_localization(s, out, show_progress, name_or_path)
+        return metrics, [session]
+    return fly_scenario(s, out, show_progress, name_or_path)
 
 
 def register(app: typer.Typer) -> None:
@@ -80,14 +84,13 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
     ) -> None:
         """Fly a scenario and print the referee's figures."""
-        if out.exists() and not out.is_dir():
-            raise fail(f"--out {str(out)!r} is a file, not a folder")
-        try:
-            metrics = run_scenario_file(name, out, not as_json)
-        except InputError as exc:
-            raise fail(str(exc)) from None
+        from uavgnc.cli.run_session import exit_code
+
+        metrics, sessions = run_scenario_file(name, out, not as_json)
         if "round_results" in metrics and not as_json:  # an ldc2021 scenario: the score sheet
             print_sheet(metrics["round_results"], Console())
             Console().print(f"contest score {metrics['contest_score']}")
-            return
-        report(f"uavgnc scenario run {name}", metrics, as_json)
+        else:
+            report(f"uavgnc scenario run {name}", metrics, as_json)
+        if code := exit_code(sessions):
+            raise typer.Exit(code)

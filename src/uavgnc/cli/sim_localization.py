@@ -3,10 +3,11 @@
 A flight is a scenario (``io.scenario_yaml``, ``uavgnc scenario list``): the scenario names the localization by
 its ``localization.method``, never by the arena's name. ``--scenario NAME|FILE`` flies that scenario, its values
 the defaults that the options given on the command line override; without it, the built-in localization
-scenario of the ``--arena`` (``ldc``, ``ldc2020``, ``ldc2021``, ``ldc2022``: the §4.3.2 marker-map KF on ROG-2,
-the §4.2.2 EKF-SLAM on ROG-1, the same KF with the black wall, the §4.4.2 hybrid localization on ROG-3) flies
-with the command's options, and any other arena (a file, ``flyart``) flies ``ldc-localization``'s marker-map KF
-(any arena with known ArUco pads).
+scenario of the ``--arena``'s edition flies with the command's options: ``ldc``, ``ldc2020``, ``ldc2021``,
+``ldc2022`` (the §4.3.2 marker-map KF on ROG-2, the §4.2.2 EKF-SLAM on ROG-1, the same KF with the black wall,
+the §4.4.2 hybrid localization on ROG-3); an arena file flies the scenario of the built-in arena its ``base``
+chain starts from (whatever its ``name``), and any other arena (``flyart``, a file without a base) flies
+``ldc-localization``'s marker-map KF (any arena with known ArUco pads).
 
 Every run builds the OctoMap from the ZED point clouds at the localized pose and scores it against the true
 arena. The run folder receives ``metrics.json``, ``log.mcap`` and ``map.bt``.
@@ -16,16 +17,16 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from pathlib import Path
 
 from rich.console import Console
 
-from uavgnc.cli.errors import InputError
+from uavgnc.cli.errors import InputError, message_of
 from uavgnc.cli.progress import run_with_progress
+from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.harness.scenario_run import LocalizationFlight, Scenario, build_localization_flight
-from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.run_folder import RunFolder
+from uavgnc.io.arena_yaml import ArenaFileError, builtin_base, load_arena
 from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario, localization_scenario_for_arena
 
 FALLBACK_SCENARIO = "ldc-localization"
@@ -48,7 +49,12 @@ def localization_scenario(arena: str, vehicle: str | None, duration_s: float, se
     """The scenario a ``sim localization`` command flies (module docstring): ``scenario`` with the ``explicit``
     options applied (None: all), or the arena's built-in scenario with every option applied."""
     if scenario is None:
-        base = load_scenario_option(localization_scenario_for_arena(arena) or FALLBACK_SCENARIO)
+        try:
+            edition = builtin_base(arena)  # a file based on ldc2020 flies the 2020 localization, whatever its name
+        except ArenaFileError as exc:
+            raise InputError(message_of(exc)) from None
+        base = load_scenario_option((localization_scenario_for_arena(edition) if edition else None)
+                                    or FALLBACK_SCENARIO)
         given = set(_OPTIONS) if explicit is None else set(explicit) | {"arena", "duration", "seed"}
     else:
         base = load_scenario_option(scenario)
@@ -78,22 +84,28 @@ def localization_scenario(arena: str, vehicle: str | None, duration_s: float, se
         raise InputError(f"scenario {base.name!r}: {exc}") from None
 
 
-def fly_localization(s: Scenario, out: Path, show_progress: bool = True) -> dict[str, object]:
-    """Fly a ``localization`` scenario, write its run folder and return its metrics."""
+def fly_localization(s: Scenario, out: Path, show_progress: bool = True,
+                     scenario_input: str | None = None) -> tuple[dict[str, object], RunSession]:
+    """Fly a ``localization`` scenario, write its run folder; returns its metrics and the run's session
+    (``scenario_input``: the scenario name or file as given, recorded in the provenance)."""
     try:
         spec = load_arena(s.arena)
     except (ArenaFileError, ValueError, KeyError) as exc:
-        raise InputError(str(exc).strip("'\"")) from None
+        raise InputError(message_of(exc)) from None
     try:
         run, score = build_localization_flight(s, spec)
     except ValueError as exc:
-        raise InputError(str(exc)) from None
+        raise InputError(message_of(exc)) from None
     duration_s = run.loop.loop.duration_s
-    run_dir = RunFolder.create(out, f"localization-{spec.name}")
+    inputs = {"arena": ("arenas", s.arena), "vehicle": ("vehicles", s.vehicle)}
+    if scenario_input is not None:
+        inputs["scenario"] = ("scenarios", scenario_input)
+    session = RunSession(out, f"localization-{spec.name}", s.seeds.base, inputs)
     # Rejected readings are counted in the metrics; the per-reading warnings would flood the terminal.
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
-    with McapLogger(run_dir.log_mcap) as logger:
-        run.loop.bus.add_recorder(logger.record)
+    with session.flying() as run_dir:
+        run.loop.bus.add_recorder(session.record)
+        session.stop_with(run.loop.request_stop)
         result = run_with_progress(run.run, f"localization · {spec.name}", duration_s, Console(stderr=True),
                                    show_progress)
     metrics: dict[str, object] = {"scenario": "localization", "scenario_name": s.name, "arena": spec.name,
@@ -103,14 +115,17 @@ def fly_localization(s: Scenario, out: Path, show_progress: bool = True) -> dict
                                   **score(run, result), "run_dir": str(run_dir.path)}
     if run.flight.mapping is not None:
         run.flight.mapping.mapper.write_bt(run_dir.map_bt)  # opens in octovis
-    run_dir.write_metrics(metrics)
-    return metrics
+    return session.write_metrics(metrics), session
 
 
 def run_localization(arena: str, vehicle: str | None, duration_s: float, seed: int, out: Path,
                      altitude: float | None = None, show_progress: bool = True, scenario: str | None = None,
-                     explicit: frozenset[str] | None = None) -> dict[str, object]:
-    """Fly the localization flight of the command's options (``localization_scenario``) and return its metrics
-    (also written to the run folder)."""
-    return fly_localization(localization_scenario(arena, vehicle, duration_s, seed, altitude, scenario, explicit),
-                            out, show_progress)
+                     explicit: frozenset[str] | None = None) -> tuple[dict[str, object], RunSession]:
+    """Fly the localization flight of the command's options (``localization_scenario``); returns its metrics
+    (also written to the run folder) and the session."""
+    check_duration(duration_s)
+    check_seed(seed)
+    if altitude is not None and not (math.isfinite(altitude) and altitude > 0):
+        raise InputError(f"--altitude must be a positive number of metres, got {altitude}")
+    s = localization_scenario(arena, vehicle, duration_s, seed, altitude, scenario, explicit)
+    return fly_localization(s, out, show_progress, scenario)

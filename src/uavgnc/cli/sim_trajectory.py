@@ -14,51 +14,83 @@ from pathlib import Path
 import numpy as np
 from rich.console import Console
 
-from uavgnc.cli.errors import InputError
+from uavgnc.cli.errors import InputError, message_of
+from uavgnc.cli.output import finite_metrics
 from uavgnc.cli.progress import run_with_progress
+from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.cli.vehicle import resolve_vehicle
+from uavgnc.fcu.control.position import PositionControlParams
 from uavgnc.guidance.flatness import InputLimits, RigidBody
 from uavgnc.guidance.trajectory import TrapezoidLimits
+from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams
 from uavgnc.harness.metrics import tilt_deg
+from uavgnc.harness.request_checks import path_problem
+from uavgnc.harness.sensing import SensingParams
 from uavgnc.io.arena_yaml import ArenaFileError, load_arena
-from uavgnc.io.mcap_log import McapLogger
-from uavgnc.io.run_folder import RunFolder
 from uavgnc.mission.trajectory_flight import TrajectoryFlight, TrajectoryFlightParams
 from uavgnc.sim.engine import SimEngine, SimParams
 
 
-def parse_waypoints(text: str) -> np.ndarray:
-    """Waypoints ``(n, 3|4)`` from ``"x,y,z[,yaw];..."`` or from a CSV file of that many columns."""
+def _waypoint_rows(text: str) -> tuple[str, list[tuple[int, str]]]:
+    """(source, [(line or index, row)]) of ``--waypoints``: inline ``"x,y,z;..."`` or a CSV file's lines."""
     path = Path(text)
-    rows = [r for r in (path.read_text().splitlines() if path.is_file() else text.split(";")) if r.strip()]
-    source = str(path) if path.is_file() else "--waypoints"
+    if "," not in text and ";" not in text:  # no inline numbers: a file
+        try:
+            lines = path.read_text(encoding="utf-8").splitlines()
+        except OSError as exc:
+            raise InputError(f"--waypoints {text}: cannot read the file: {exc.strerror or exc}") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"--waypoints {text}: not a UTF-8 text file (byte {exc.start})") from None
+        rows = [(i, r) for i, r in enumerate(lines, start=1) if r.strip() and not r.lstrip().startswith("#")]
+        return f"--waypoints {text}: line", rows
+    return "--waypoints: waypoint", [(i, r) for i, r in enumerate(text.split(";"), start=1) if r.strip()]
+
+
+def parse_waypoints(text: str) -> np.ndarray:
+    """Waypoints ``(n, 3|4)`` from ``"x,y,z[,yaw];..."`` or from a CSV file of that many columns (``#``
+    comments and blank lines skipped); ``InputError`` naming the file, line and value."""
+    source, rows = _waypoint_rows(text)
     out = []
-    for i, row in enumerate(rows, start=1):
+    for i, row in rows:
         try:
             values = [float(v) for v in row.replace(" ", "").split(",")]
         except ValueError:
-            raise InputError(f"{source}: waypoint {i} {row.strip()!r} is not numbers") from None
+            raise InputError(f"{source} {i} {row.strip()!r} is not numbers") from None
         if len(values) not in (3, 4) or not all(math.isfinite(v) for v in values):
-            raise InputError(f"{source}: waypoint {i} {row.strip()!r} needs 3 or 4 finite values "
-                                       "(x, y, z [m], optional yaw [rad])")
+            raise InputError(f"{source} {i} {row.strip()!r} needs 3 or 4 finite values "
+                             "(x, y, z [m], optional yaw [rad])")
         out.append(values)
     if not out or len({len(v) for v in out}) != 1:
-        raise InputError(f"{source}: give at least one waypoint, all with the same number of values")
+        raise InputError(f"--waypoints {text if len(text) < 60 else text[:57] + '...'}: give at least one waypoint, "
+                         "all with the same number of values")
     return np.array(out)
 
 
 def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: float, out: Path,
-                   tilt_max_deg: float = 15.0, speed_m_s: float = 1.5, show_progress: bool = True) -> dict[str, object]:
-    """Fly the trajectory and return the metrics (also written to the run folder with the log)."""
+                   tilt_max_deg: float = 15.0, speed_m_s: float = 1.5, show_progress: bool = True, seed: int = 0,
+                   sensors: bool = False, estimator: str = "ground-truth") -> tuple[dict[str, object], RunSession]:
+    """Fly the trajectory; returns the metrics (also written to the run folder with the log) and the session.
+    ``InputError`` for waypoints outside the arena's free space (walls, floor, ceiling, known boxes, with
+    ``request_checks.CLEARANCE_M``), a speed above the vehicle's limit, or a bad option. EKF2 flies on the
+    simulated sensors (``sensors`` is then implied)."""
+    check_duration(duration_s)
+    check_seed(seed)
+    if estimator not in ESTIMATORS:
+        raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     w = parse_waypoints(waypoints)
-    if not (0 < tilt_max_deg < 60 and speed_m_s > 0):
-        raise InputError(f"--tilt-max must be in (0, 60) degrees and --speed > 0, got {tilt_max_deg}, "
-                                   f"{speed_m_s}")
+    speed_limit = PositionControlParams().max_speed_xy_m_s
+    if not (math.isfinite(tilt_max_deg) and 0 < tilt_max_deg < 60):
+        raise InputError(f"--tilt-max must be in (0, 60) degrees, got {tilt_max_deg}")
+    if not (math.isfinite(speed_m_s) and 0 < speed_m_s <= speed_limit):
+        raise InputError(f"--speed must be in (0, {speed_limit:g}] m/s (the vehicle's horizontal speed limit), "
+                         f"got {speed_m_s}")
     try:
         arena_spec = load_arena(arena)
     except (ArenaFileError, ValueError, KeyError) as exc:
-        raise InputError(str(exc).strip("'\"")) from None
+        raise InputError(message_of(exc)) from None
+    if (why := path_problem(arena_spec, w[:, :3])) is not None:
+        raise InputError(f"--waypoints: {why}")
     spec = resolve_vehicle(vehicle)  # a built-in name or a vehicle file (default rog2)
     probe = SimEngine(arena_spec, spec, SimParams())  # the nominal mass and inertia the FCU is given too
     body = RigidBody(probe.mass_kg, tuple(float(j) for j in probe.inertia_diag_kg_m2))
@@ -68,9 +100,13 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
                          tilt_max_rad=math.radians(tilt_max_deg), rate_max_rad_s=2.0)
     flight = TrajectoryFlight(w, body, TrajectoryFlightParams(
         nominal=TrapezoidLimits(speed_m_s, speed_m_s, speed_m_s), limits=limits, hold_after_s=1.0))
-    run_dir = RunFolder.create(out, f"trajectory-{spec.name}")
-    with McapLogger(run_dir.log_mcap) as logger:
-        loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s), recorders=(logger.record,))
+    session = RunSession(out, f"trajectory-{spec.name}", seed,
+                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name)})
+    with session.flying() as run_dir:
+        loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s), recorders=(session.record,),
+                          sensing=SensingParams() if sensors or estimator == "ekf2" else None, seed=seed,
+                          estimator=estimator)
+        session.stop_with(loop.request_stop)
         result = run_with_progress(loop.run, f"trajectory · {spec.name}", duration_s, Console(stderr=True),
                                    show_progress)
     metrics: dict[str, object] = {"scenario": "trajectory", "vehicle": spec.name, "arena": arena_spec.name,
@@ -89,6 +125,5 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
                        flown_tilt_max_deg=float(tilt_deg(a["orientation"][on]).max()) if err.size else math.nan,
                        planned_tilt_max_deg=math.degrees(plan.feasibility.tilt_max_rad),
                        planned_thrust_max_n=plan.feasibility.thrust_max)
-    metrics["run_dir"] = str(run_dir.path)
-    run_dir.write_metrics(metrics)
-    return metrics
+    metrics.update(seed=seed, estimator=estimator, run_dir=str(run_dir.path))
+    return finite_metrics(session.write_metrics(metrics)), session

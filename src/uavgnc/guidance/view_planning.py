@@ -239,7 +239,8 @@ def plan_views(positions_m: ArrayLike, yaws_rad: ArrayLike, samples: FaceSamples
     sets: list[NDArray[np.int64]] = []
     for i0 in range(0, len(pos), 256):  # in chunks: the full (positions, yaws, samples) array can reach 100s of MB
         seen = visible_samples(pos[i0:i0 + 256], yaw, samples, boxes, cam)
-        coverable |= seen.reshape(-1, n_s).any(axis=0)
+        if n_s:  # an arena without boxes has no faces to see
+            coverable |= seen.reshape(-1, n_s).any(axis=0)
         sets.extend(np.flatnonzero(seen[i, j]) for i in range(len(seen)) for j in range(len(yaw)))
     covered = np.zeros(n_s, bool) if already_seen is None else np.asarray(already_seen, bool).copy()
     heap = [(-len(s), k) for k, s in enumerate(sets) if len(s)]

@@ -56,7 +56,7 @@ def path_problem(arena: ArenaSpec, points: np.ndarray, clearance_m: float = CLEA
             n = max(1, math.ceil(float(np.linalg.norm(pts[i + 1] - pts[i])) / _SAMPLE_M))
             for s in np.linspace(0.0, 1.0, n + 1)[1:-1]:
                 if (why := point_problem(arena, pts[i] + s * (pts[i + 1] - pts[i]), clearance_m)) is not None:
-                    return f"the leg from point {i + 1} to point {i + 2} passes {why}"
+                    return f"the leg from point {i + 1} to point {i + 2}: {why}"
     return None
 
 

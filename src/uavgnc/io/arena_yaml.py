@@ -41,7 +41,7 @@ from typing import Any
 
 import yaml
 
-from uavgnc.io.named_files import builtin_names, read_named
+from uavgnc.io.named_files import builtin_names, looks_like_path, read_named
 from uavgnc.sim.arena import ArenaSpec, BoxObstacle, FloorTexture, Light, Pad, Pole, SpecError
 from uavgnc.sim.content import CarrierSpec, GroundRobot, PtzSpec, WallMarker
 
@@ -199,6 +199,26 @@ def _place_on_box(source: str, path: str, pad: dict[str, Any], boxes: list[BoxOb
     out.setdefault("center_xy", list(box.center_xy))
     out.setdefault("z", box.height)
     return out
+
+
+def builtin_base(path_or_name: str | os.PathLike[str]) -> str | None:
+    """The built-in arena an arena is made from: a built-in name itself, or the end of a file's ``base`` chain
+    (None: a file without a built-in base). Editions are told apart by it, never by an arena's ``name``."""
+    s = os.fspath(path_or_name)
+    here: Path | None = None
+    for _ in range(_MAX_BASE_DEPTH + 1):
+        if not looks_like_path(s):
+            return s if s in builtin_arena_names() else None
+        source, text = _resolve(s, here)
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise ArenaFileError(f"{source}: invalid YAML: {e}") from e
+        base = data.get("base") if isinstance(data, dict) else None
+        if not isinstance(base, str):
+            return None
+        here, s = Path(source).parent, base
+    return None
 
 
 def load_arena(path_or_name: str | os.PathLike[str]) -> ArenaSpec:

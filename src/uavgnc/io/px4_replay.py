@@ -17,6 +17,7 @@ delayed-horizon state every 0.1 s like ECL's ``EkfLogger``.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import time
 from collections.abc import Iterable
@@ -64,61 +65,123 @@ class ChangeIndication:
     variances: Array
 
 
+# Physically possible sensor values (beyond any real sensor's range): a replay value outside them is refused
+# naming its line, so that a corrupt sample (1e30) cannot drive the filter to 1e25 m without a word.
+SENSOR_LIMITS: dict[str, tuple[tuple[str, float, float], ...]] = {
+    "imu": (("accelerometer x [m/s²]", -2000.0, 2000.0), ("accelerometer y [m/s²]", -2000.0, 2000.0),
+            ("accelerometer z [m/s²]", -2000.0, 2000.0), ("gyro x [rad/s]", -100.0, 100.0),
+            ("gyro y [rad/s]", -100.0, 100.0), ("gyro z [rad/s]", -100.0, 100.0)),
+    "mag": (("x [gauss]", -100.0, 100.0), ("y [gauss]", -100.0, 100.0), ("z [gauss]", -100.0, 100.0)),
+    "baro": (("altitude [m]", -2000.0, 100_000.0),),
+    "gps": (("altitude [mm]", -2e6, 1e8), ("latitude·1e7", -90e7, 90e7), ("longitude·1e7", -180e7, 180e7),
+            ("velocity north [m/s]", -1000.0, 1000.0), ("velocity east [m/s]", -1000.0, 1000.0),
+            ("velocity down [m/s]", -1000.0, 1000.0)),
+    "airspeed": (("true airspeed [m/s]", -1000.0, 1000.0), ("indicated airspeed [m/s]", -1000.0, 1000.0)),
+    "landed": (("flag (0 or 1)", 0.0, 1.0),),
+}
+#: The replay clock runs from 0 to the last time stamp: at most one day of log time [µs].
+MAX_REPLAY_US = 86_400_000_000
+ULOG_MAGIC = b"ULog\x01\x12\x35"
+
+
+def _text_of(path: Path, what: str, expected: str) -> str:
+    """The UTF-8 text of ``path``; a ULog or other binary file is refused naming the file (and line)."""
+    data = path.read_bytes()
+    if data.startswith(ULOG_MAGIC):
+        raise ReplayFormatError(f"{path.name} is a PX4 ULog flight log (.ulg), not a {what} CSV: {expected}")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ReplayFormatError(f"{path.name}:{line}: not a text {what} CSV (byte 0x{data[exc.start]:02x} is not "
+                                "UTF-8)") from None
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise ReplayFormatError(f"{path.name}:{line}: not a text {what} CSV (NUL byte)")
+    return text
+
+
 def read_replay(path: str | Path) -> list[ReplayRow]:
-    """Rows of a replay CSV; raises ``ReplayFormatError`` naming the line of a bad row or unknown sensor."""
+    """Rows of a replay CSV; raises ``ReplayFormatError`` naming the line of a bad row, an unknown sensor or a
+    value no sensor can measure (``SENSOR_LIMITS``), and the file for a ULog or a binary file."""
     path = Path(path)
     rows: list[ReplayRow] = []
     last_t = -1
-    with path.open(newline="", encoding="utf-8") as fh:
-        for lineno, fields in enumerate(csv.reader(fh), start=1):
-            if not fields or all(not f.strip() for f in fields):
-                continue
-            where = f"{path.name}:{lineno}"
-            if len(fields) < 2:
-                raise ReplayFormatError(f"{where}: expected 'time_us,sensor,values...', got {','.join(fields)!r}")
-            try:
-                t_us = int(fields[0])
-            except ValueError:
-                raise ReplayFormatError(f"{where}: time stamp {fields[0]!r} is not an integer [µs]") from None
-            sensor = fields[1].strip()
-            if sensor not in SENSOR_FIELDS:
-                raise ReplayFormatError(f"{where}: unknown sensor {sensor!r}; known: {', '.join(SENSOR_FIELDS)}")
-            raw = [f for f in fields[2:] if f.strip()]
-            lo, hi = SENSOR_FIELDS[sensor]
-            if not lo <= len(raw) <= hi:
-                raise ReplayFormatError(f"{where}: sensor {sensor!r} needs {lo} values, got {len(raw)}")
-            try:
-                values = tuple(float(v) for v in raw)
-            except ValueError as exc:
-                raise ReplayFormatError(f"{where}: {exc}") from None
-            if not all(math.isfinite(v) for v in values):
-                raise ReplayFormatError(f"{where}: non-finite value in {raw}")
-            if t_us < last_t:
-                raise ReplayFormatError(f"{where}: time stamps must not decrease ({t_us} after {last_t})")
-            last_t = t_us
-            rows.append(ReplayRow(t_us, sensor, values))
+    text = _text_of(path, "replay", "'uavgnc ekf replay' takes PX4-ECL's sensor replay CSV "
+                                                 "(time_us,sensor,values...)")
+    for lineno, fields in enumerate(csv.reader(io.StringIO(text, newline="")), start=1):
+        if not fields or all(not f.strip() for f in fields):
+            continue
+        where = f"{path.name}:{lineno}"
+        if len(fields) < 2:
+            raise ReplayFormatError(f"{where}: expected 'time_us,sensor,values...', got {','.join(fields)!r}")
+        try:
+            t_us = int(fields[0])
+        except ValueError:
+            raise ReplayFormatError(f"{where}: time stamp {fields[0]!r} is not an integer [µs]") from None
+        if t_us < 0:
+            raise ReplayFormatError(f"{where}: time stamp {t_us} µs is negative")
+        if t_us > MAX_REPLAY_US:
+            raise ReplayFormatError(f"{where}: time stamp {t_us} µs is beyond {MAX_REPLAY_US} µs (one day): the "
+                                    "replay clock runs from 0 to the last time stamp")
+        sensor = fields[1].strip()
+        if sensor not in SENSOR_FIELDS:
+            raise ReplayFormatError(f"{where}: unknown sensor {sensor!r}; known: {', '.join(SENSOR_FIELDS)}")
+        raw = [f for f in fields[2:] if f.strip()]
+        lo, hi = SENSOR_FIELDS[sensor]
+        if not lo <= len(raw) <= hi:
+            raise ReplayFormatError(f"{where}: sensor {sensor!r} needs {lo} values, got {len(raw)}")
+        try:
+            values = tuple(float(v) for v in raw)
+        except ValueError as exc:
+            raise ReplayFormatError(f"{where}: {exc}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise ReplayFormatError(f"{where}: non-finite value in {raw}")
+        for (name, vmin, vmax), v, text_v in zip(SENSOR_LIMITS.get(sensor, ()), values, raw, strict=False):
+            if not vmin <= v <= vmax:
+                raise ReplayFormatError(f"{where}: {sensor} {name} = {text_v.strip()} is outside [{vmin:g}, "
+                                        f"{vmax:g}]: no sensor measures that")
+        if t_us < last_t:
+            raise ReplayFormatError(f"{where}: time stamps must not decrease ({t_us} after {last_t})")
+        last_t = t_us
+        rows.append(ReplayRow(t_us, sensor, values))
     return rows
 
 
 def read_change_indication(path: str | Path) -> ChangeIndication:
-    """The change-indication CSV; raises ``ReplayFormatError`` naming the line of a malformed row."""
+    """The change-indication CSV; raises ``ReplayFormatError`` naming the line of a malformed row (or the file:
+    binary, no data rows)."""
     path = Path(path)
-    with path.open(newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None or header[0] != "Timestamp" or len(header) != 49:
-            raise ReplayFormatError(f"{path.name}:1: expected a header 'Timestamp,state[0..23],variance[0..23]'")
-        t, data = [], []
-        for lineno, fields in enumerate(reader, start=2):
-            if not fields:
-                continue
-            if len(fields) != 49:
-                raise ReplayFormatError(f"{path.name}:{lineno}: expected 49 columns, got {len(fields)}")
-            try:
-                t.append(int(fields[0]))
-                data.append([float(v) for v in fields[1:]])
-            except ValueError as exc:
-                raise ReplayFormatError(f"{path.name}:{lineno}: {exc}") from None
+    text = _text_of(path, "change-indication", "--reference takes PX4-ECL's change-indication CSV "
+                                                    "(Timestamp,state[0..23],variance[0..23])")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader, None)
+    if header is None or not header or header[0] != "Timestamp" or len(header) != 49:
+        raise ReplayFormatError(f"{path.name}:1: expected a header 'Timestamp,state[0..23],variance[0..23]'")
+    t, data = [], []
+    for lineno, fields in enumerate(reader, start=2):
+        if not fields:
+            continue
+        if len(fields) != 49:
+            raise ReplayFormatError(f"{path.name}:{lineno}: expected 49 columns, got {len(fields)}")
+        try:
+            t_us = int(fields[0])
+        except ValueError:
+            raise ReplayFormatError(f"{path.name}:{lineno}: Timestamp {fields[0]!r} is not an integer [µs]") from None
+        if t and t_us < t[-1]:
+            raise ReplayFormatError(f"{path.name}:{lineno}: Timestamp must not decrease ({t_us} after {t[-1]})")
+        try:
+            row = [float(v) for v in fields[1:]]
+        except ValueError as exc:
+            raise ReplayFormatError(f"{path.name}:{lineno}: {exc}") from None
+        bad = next((k for k, v in enumerate(row) if not math.isfinite(v)), None)
+        if bad is not None:
+            name = f"state[{bad}]" if bad < 24 else f"variance[{bad - 24}]"
+            raise ReplayFormatError(f"{path.name}:{lineno}: {name} = {fields[bad + 1]!r} is not finite")
+        t.append(t_us)
+        data.append(row)
+    if not t:
+        raise ReplayFormatError(f"{path.name}: no data rows after the header")
     arr = np.array(data, dtype=float).reshape(-1, 48)
     return ChangeIndication(np.array(t, dtype=np.int64), arr[:, :24], arr[:, 24:])
 
@@ -224,6 +287,28 @@ def replay(rows: Iterable[ReplayRow], ekf: Ekf2 | None = None, log_period_us: in
     wall = time.perf_counter() - wall0
     states = np.array(log_x).reshape(-1, 24)
     return ReplayResult(np.array(log_t, dtype=np.int64), states, end_us * 1e-6, wall, setup_s)
+
+
+#: A replayed estimate beyond these has diverged (the filter, not the vehicle): position [m], velocity [m/s].
+DIVERGED_POS_M = 1e7
+DIVERGED_VEL_M_S = 1e4
+
+
+def divergence(result: ReplayResult) -> str | None:
+    """Why the logged estimate has diverged (non-finite, or position/velocity beyond ``DIVERGED_*``), with the
+    log time it first did; None when it has not."""
+    x = result.states
+    if x.size == 0:
+        return None
+    bad = ~np.all(np.isfinite(x), axis=1)
+    pos = np.linalg.norm(np.where(np.isfinite(x[:, 7:10]), x[:, 7:10], 0.0), axis=1)
+    vel = np.linalg.norm(np.where(np.isfinite(x[:, 4:7]), x[:, 4:7], 0.0), axis=1)
+    bad |= (pos > DIVERGED_POS_M) | (vel > DIVERGED_VEL_M_S)
+    if not np.any(bad):
+        return None
+    i = int(np.argmax(bad))
+    return (f"the estimate diverged at t = {result.t_us[i] * 1e-6:.3f} s (position {pos[i]:.3g} m, velocity "
+            f"{vel[i]:.3g} m/s; beyond {DIVERGED_POS_M:g} m or {DIVERGED_VEL_M_S:g} m/s, or not finite)")
 
 
 def _quat_angle_deg(q1: Array, q2: Array) -> Array:
