@@ -3,10 +3,10 @@
 ``replay`` runs EKF2 over a PX4-ECL sensor replay file (``time_us,sensor,values...``, see
 ``uavgnc.io.px4_replay``) and prints ``duration_s`` (log time) and ``speedup`` (log time / wall time); with
 ``--reference`` (PX4's change-indication output for the same replay) also ``pos_h_rms_m``, ``pos_v_rms_m``,
-``vel_rms_m_s`` and ``att_rms_deg`` against it. ``--json`` prints one JSON object. Bad input (missing file, a ULog or other
-binary file, malformed row, unknown sensor, a value no sensor measures, a replay without IMU, a reference that
-does not overlap the replay, an estimate that diverges) prints one line ``uavgnc: error: FILE:LINE: ...`` and
-exits with code 2.
+``vel_rms_m_s`` and ``att_rms_deg`` against it. ``--json`` prints one JSON object. Bad input (missing file, a
+ULog or other binary file, malformed row, unknown sensor, a value no sensor measures, a replay without IMU,
+a reference that does not overlap the replay, an estimate that diverges) prints one line
+``uavgnc: error: FILE:LINE: ...`` and exits with code 2.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Annotated
 
 import typer
 
-from uavgnc.cli.errors import InputError
+from uavgnc.cli.errors import fail
 from uavgnc.cli.output import finite_metrics, report
 
 
@@ -43,20 +43,22 @@ def register(app: typer.Typer) -> None:
         try:
             rows = read_replay(replay_csv)
             ref = read_change_indication(reference) if reference is not None else None
+        except OSError as exc:  # this command is also mounted without the root group (tests): say it here
+            raise fail(f"{exc.filename}: {exc.strerror or exc}") from None
         except ReplayFormatError as exc:
-            raise InputError(str(exc)) from None
+            raise fail(str(exc)) from None
         if not rows:
-            raise InputError(f"{replay_csv.name}: no data rows")
+            raise fail(f"{replay_csv.name}: no data rows")
         if not any(r.sensor == "imu" for r in rows):
-            raise InputError(f"{replay_csv.name}: no imu rows: EKF2 predicts with the IMU and cannot run without it")
+            raise fail(f"{replay_csv.name}: no imu rows: EKF2 predicts with the IMU and cannot run without it")
         result = replay(rows)
         why = divergence(result)
         if why is not None:
-            raise InputError(f"{replay_csv.name}: EKF2 replay: {why}; the sensor data are inconsistent")
+            raise fail(f"{replay_csv.name}: EKF2 replay: {why}; the sensor data are inconsistent")
         if ref is not None:
             metrics: dict[str, object] = dict(compare(result, ref))
             if not metrics.get("samples"):
-                raise InputError(f"{reference.name}: no reference time stamp ({ref.t_us[0] * 1e-6:.3f}–"
+                raise fail(f"{reference.name}: no reference time stamp ({ref.t_us[0] * 1e-6:.3f}–"
                                  f"{ref.t_us[-1] * 1e-6:.3f} s) falls where the replay of {replay_csv.name} has an "
                                  "initialised estimate: not the same flight?")
         else:
