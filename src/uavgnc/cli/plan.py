@@ -11,8 +11,9 @@ scenario of a Moving AI benchmark, 2-D (``.map`` / ``.map.scen``: 8-connected, n
 - ``--json``: one object ``{"problems", "solved", "mismatches", "max_abs_error", "mean_ms", "median_ms"}``
   (``max_abs_error`` = largest |length − optimum| [cells]; times per query [ms]).
 
-Bad input (unreadable or malformed files with their line and character, a start or goal outside the map or
-inside an obstacle, a weight < 1) prints one line ``uavgnc: error: ...`` on stderr and exits with code 2.
+Bad input (unreadable, binary or malformed files with their line and character, a map header larger than
+``MAX_CELLS``, no scenarios, scenarios for a map of another size, a start or goal outside the map or inside an
+obstacle, a weight < 1) prints one line ``uavgnc: error: ...`` on stderr and exits with code 2.
 """
 
 from __future__ import annotations
@@ -99,6 +100,12 @@ def register(app: typer.Typer) -> None:
                 raise ValueError(f"map {map_file.name!r} and scenarios {scen_file.name!r} are not both 2-D "
                                  f"(.map/.scen) or both 3-D (.3dmap/.3dscen)")
             occ, scenarios = read_benchmark(map_file, scen_file)
+            if not scenarios:
+                raise ValueError(f"{scen_file}: no scenarios after the header")
+            for q in scenarios:
+                if q.map_size and q.map_size != occ.shape:
+                    raise ValueError(f"{scen_file}:{q.line}: the scenario is for a map {q.map_size[1]} wide and "
+                                     f"{q.map_size[0]} high, but {map_file} is {occ.shape[1]} × {occ.shape[0]}")
             if limit is not None:
                 scenarios = scenarios[:limit]
 

@@ -22,6 +22,9 @@ import numpy as np
 
 PASSABLE = frozenset(".GS")
 BLOCKED = frozenset("@OTW")
+#: The largest grid a map header may declare [cells]: the search needs about 40 bytes a cell (occupancy,
+#: move cache, g, parent, state, heap), so this is about 2.5 GB.
+MAX_CELLS = 64_000_000
 
 
 class MapFormatError(ValueError):
@@ -44,6 +47,8 @@ class Scenario:
         tolerance: the file's precision of ``optimal`` (one unit of its last printed digit) [cells].
         bucket: the file's bucket (2-D) or -1.
         line: 1-based line in the scenario file.
+        map_size: the map size the scenario line states, in the order of ``start`` (2-D ``(height, width)``;
+            empty where the format states none).
     """
 
     start: tuple[int, ...]
@@ -52,6 +57,7 @@ class Scenario:
     tolerance: float
     bucket: int = -1
     line: int = 0
+    map_size: tuple[int, ...] = ()
 
 
 def rounding_tolerance(text: str, significant: int = 6) -> float:
@@ -68,9 +74,24 @@ def rounding_tolerance(text: str, significant: int = 6) -> float:
 
 def _read_lines(path: str | Path) -> list[str]:
     try:
-        return Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapFormatError(path, None, f"cannot read: {exc}") from None
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise MapFormatError(path, None, f"cannot read: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MapFormatError(path, data[: exc.start].count(b"\n") + 1,
+                             f"not a text file (byte 0x{data[exc.start]:02x} is not UTF-8)") from None
+    if "\x00" in text:
+        raise MapFormatError(path, text[: text.index("\x00")].count("\n") + 1, "not a text file (NUL byte)")
+    return text.splitlines()
+
+
+def _check_cells(path: str | Path, line: int, shape: tuple[int, ...]) -> None:
+    cells = math.prod(shape)
+    if cells > MAX_CELLS:
+        raise MapFormatError(path, line, f"a map of {' × '.join(map(str, shape))} = {cells:.3g} cells is larger "
+                                         f"than the {MAX_CELLS:,} cells (about 2.5 GB) a search may use")
 
 
 def _header_int(path: str | Path, lines: list[str], index: int, key: str) -> int:
@@ -89,6 +110,7 @@ def read_map(path: str | Path) -> np.ndarray:
         raise MapFormatError(path, 1, f"expected 'type octile', got {lines[0] if lines else ''!r}")
     height = _header_int(path, lines, 1, "height")
     width = _header_int(path, lines, 2, "width")
+    _check_cells(path, 3, (height, width))
     if len(lines) < 4 or lines[3].strip() != "map":
         raise MapFormatError(path, 4, f"expected 'map', got {lines[3] if len(lines) > 3 else ''!r}")
     rows = lines[4:]
@@ -142,9 +164,9 @@ def read_scen(path: str | Path) -> list[Scenario]:
         f = _fields(path, i, line, 9, "\t")
         names = ("bucket", "map", "width", "height", "start_x", "start_y", "goal_x", "goal_y")
         ints = [int(_number(path, i, n, t, True)) for n, t in zip(names, f[:8], strict=True) if n != "map"]
-        bucket, _w, _h, sx, sy, gx, gy = ints
+        bucket, w, h, sx, sy, gx, gy = ints
         opt = _number(path, i, "optimal", f[8], False)
-        out.append(Scenario((sy, sx), (gy, gx), opt, rounding_tolerance(f[8]), bucket, i))
+        out.append(Scenario((sy, sx), (gy, gx), opt, rounding_tolerance(f[8]), bucket, i, (h, w)))
     return out
 
 
@@ -155,6 +177,7 @@ def read_3dmap(path: str | Path) -> np.ndarray:
     if len(head) != 4 or head[0] != "voxel" or not all(p.isdigit() and int(p) > 0 for p in head[1:]):
         raise MapFormatError(path, 1, f"expected 'voxel W H D', got {lines[0] if lines else ''!r}")
     shape = tuple(int(p) for p in head[1:])
+    _check_cells(path, 1, shape)
     grid = np.zeros(shape, dtype=bool)
     for i, line in enumerate(lines[1:], start=2):
         if not line.strip():
