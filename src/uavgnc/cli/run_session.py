@@ -92,7 +92,8 @@ class RunSession:
     """A run folder ``<out>/<name>-<UTC>/`` with its log, signals and metrics (module docstring).
 
     ``inputs`` maps a role (``arena``, ``vehicle``, ``scenario``) to ``(kind folder, name or path)``: recorded
-    with their hashes in ``metrics.json``'s ``provenance``. ``argv`` defaults to this process' command line.
+    with their hashes in ``metrics.json``'s ``provenance``. ``argv`` defaults to this process' command line
+    (``sys.argv``: the ``uavgnc`` command, or the script that called the harness).
     """
 
     def __init__(self, out: Path, name: str, seed: int, inputs: Mapping[str, tuple[str, str]] | None = None,
