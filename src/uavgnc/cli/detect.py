@@ -16,8 +16,9 @@
   is the marker id, or the decoded text of a QR code; ``pose`` = ``{position [m], orientation_wxyz,
   covariance (6 × 6), reprojection_error_px}`` of the marker in the camera optical frame.
 
-Bad input (unreadable image, unknown dictionary, inconsistent intrinsics, a size without intrinsics) prints
-one line ``uavgnc: error: ...`` on stderr and exits with code 2.
+Bad input (unreadable, empty, truncated or binary files, an image above ``MAX_IMAGE_PIXELS`` by its header,
+unknown or empty dictionary, malformed or inconsistent intrinsics naming the field, a size without intrinsics or
+above ``MAX_MARKER_SIZE_M``) prints one line ``uavgnc: error: ...`` on stderr and exits with code 2.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from struct import error as struct_error
 from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
@@ -34,7 +36,7 @@ import yaml
 from rich.console import Console
 from rich.table import Table
 
-from uavgnc.cli.errors import InputError, fail
+from uavgnc.cli.errors import InputError, fail, one_line
 from uavgnc.core.detections import MarkerDetection, QrDetection
 
 if TYPE_CHECKING:
@@ -44,76 +46,184 @@ if TYPE_CHECKING:
 # fast (issue 13).
 
 
+#: The largest image ``detect`` decodes [pixels] (a BGR copy is 3 bytes a pixel: 240 MB), checked on the size in
+#: the file's header before decoding.
+MAX_IMAGE_PIXELS = 80_000_000
+#: The largest marker side ``--marker-size`` accepts [m].
+MAX_MARKER_SIZE_M = 1000.0
+
+
+def _header_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from the image header (Pillow reads only the header), or None where Pillow does not know
+    the format (OpenCV's own decoder limit then applies). Pillow refuses sizes above twice its own bomb limit."""
+    import io
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Pillow's DecompressionBombWarning: we check the size ourselves
+        try:
+            with Image.open(io.BytesIO(data)) as im:
+                return int(im.size[0]), int(im.size[1])
+        except Image.DecompressionBombError:
+            return (2 * Image.MAX_IMAGE_PIXELS + 1, 1)
+        except (UnidentifiedImageError, OSError, ValueError, SyntaxError, struct_error):
+            return None
+
+
 def read_image(path: Path) -> np.ndarray:
-    """BGR image of a file (any format OpenCV decodes)."""
+    """BGR image of a file (any format OpenCV decodes); refuses images above ``MAX_IMAGE_PIXELS`` from their
+    header, before decoding."""
     import cv2
 
     try:
         data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"cannot read image {str(path)!r}: {exc.strerror or exc}") from None
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
+    if not data:
+        raise InputError(f"cannot decode image {str(path)!r}: the file is empty")
+    size = _header_size(data)
+    if size is not None and size[0] * size[1] > MAX_IMAGE_PIXELS:
+        shown = f"is {size[0]} × {size[1]} px" if size[1] > 1 else f"has more than {size[0] - 1:,} pixels"
+        raise InputError(f"image {str(path)!r} {shown} by its header: detect decodes at most {MAX_IMAGE_PIXELS:,} "
+                         "pixels")
+    if size is not None and min(size) < 1:
+        raise InputError(f"image {str(path)!r} is {size[0]} × {size[1]} px: no pixels")
+    old = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # its warnings would add stderr lines
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error:
+        image = None
+    finally:
+        cv2.utils.logging.setLogLevel(old)
     if image is None:
-        raise InputError(f"cannot decode image {str(path)!r} (not an image format OpenCV reads)")
+        raise InputError(f"cannot decode image {str(path)!r} (not an image format OpenCV reads, or truncated)")
+    if image.shape[0] * image.shape[1] > MAX_IMAGE_PIXELS:
+        raise InputError(f"image {str(path)!r} is {image.shape[1]} × {image.shape[0]} px: detect decodes at most "
+                         f"{MAX_IMAGE_PIXELS:,} pixels")
     return image
 
 
-def _opencv_yaml(text: str) -> PinholeCamera:
+def _where(path: Path) -> str:
+    return f"intrinsics {str(path)!r}"
+
+
+def _int_field(path: Path, key: str, value: Any) -> int:
+    """A positive whole number of pixels (``640`` or ``640.0``, not ``640.7``, ``true`` or ``[640]``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{_where(path)}: {key} must be a whole number of pixels, got {value!r}")
+    if not (math.isfinite(value) and value == int(value) and 0 < value <= 1_000_000):
+        raise InputError(f"{_where(path)}: {key} must be a whole number of pixels in 1..1000000, got {value!r}")
+    return int(value)
+
+
+def _float_field(path: Path, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{_where(path)}: {key} must be a number, got {value!r}")
+    return float(value)
+
+
+def _numbers(path: Path, key: str, value: Any, sizes: tuple[int, ...]) -> list[float]:
+    """A list of ``sizes`` numbers (a ROS ``{data: [...]}`` mapping allowed)."""
+    if isinstance(value, dict):
+        if "data" not in value:
+            raise InputError(f"{_where(path)}: {key} has no data list")
+        value = value["data"]
+    if not isinstance(value, (list, tuple)):
+        raise InputError(f"{_where(path)}: {key} must be a list of numbers, got {value!r}")
+    nums = [_float_field(path, f"{key}[{i}]", v) for i, v in enumerate(value)]
+    if len(nums) not in sizes:
+        raise InputError(f"{_where(path)}: {key} must have {' or '.join(map(str, sizes))} numbers, got {len(nums)}")
+    return nums
+
+
+def _camera(path: Path, make: Any) -> PinholeCamera:
+    try:
+        return make()
+    except ValueError as exc:
+        raise InputError(f"inconsistent intrinsics in {str(path)!r}: {exc}") from None
+
+
+def _opencv_yaml(path: Path, text: str) -> PinholeCamera:
     import cv2
 
     from uavgnc.perception.camera import PinholeCamera
 
-    fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     try:
-        K = fs.getNode("camera_matrix").mat()
-        D = fs.getNode("distortion_coefficients").mat()
-        width, height = fs.getNode("image_width").real(), fs.getNode("image_height").real()
+        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
+    except (cv2.error, SystemError) as exc:  # a parse error: cv2 raises SystemError around its cv2.error
+        cause = exc.__cause__ if isinstance(exc, SystemError) and exc.__cause__ is not None else exc
+        detail = one_line(str(cause)).split("error: ")[-1][:200]
+        raise InputError(f"{_where(path)} is not a valid OpenCV YAML file: {detail}") from None
+    try:
+        nodes = {k: fs.getNode(k) for k in ("camera_matrix", "distortion_coefficients", "image_width",
+                                             "image_height")}
+        if nodes["camera_matrix"].empty():
+            raise InputError(f"{_where(path)}: OpenCV calibration file has no camera_matrix")
+        K = nodes["camera_matrix"].mat()
+        D = None if nodes["distortion_coefficients"].empty() else nodes["distortion_coefficients"].mat()
+        size = {}
+        for key in ("image_width", "image_height"):
+            node = nodes[key]
+            if node.empty():
+                raise InputError(f"{_where(path)}: OpenCV calibration file needs {key}")
+            if not (node.isInt() or node.isReal()):
+                raise InputError(f"{_where(path)}: {key} must be a whole number of pixels, got "
+                                 f"{node.string()!r}")
+            size[key] = _int_field(path, key, node.real())
     finally:
         fs.release()
-    if K is None:
-        raise InputError("OpenCV calibration file has no camera_matrix")
-    if not (width > 0 and height > 0):
-        raise InputError("OpenCV calibration file needs image_width and image_height")
-    return PinholeCamera.from_matrix(int(width), int(height), K, () if D is None else D)
+    if K is None or np.asarray(K).size != 9:
+        raise InputError(f"{_where(path)}: camera_matrix must be a 3 × 3 !!opencv-matrix")
+    if D is not None and np.asarray(D).size not in (0, 4, 5):
+        raise InputError(f"{_where(path)}: distortion_coefficients must have 4 or 5 numbers, got {np.asarray(D).size}")
+    return _camera(path, lambda: PinholeCamera.from_matrix(size["image_width"], size["image_height"], K,
+                                                           () if D is None else D))
 
 
 def load_intrinsics(path: Path) -> PinholeCamera:
     """Camera of an intrinsics file (see the module docstring for the three accepted layouts)."""
-    import cv2
-
     from uavgnc.perception.camera import PinholeCamera
 
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read intrinsics {str(path)!r}: {exc}") from None
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read intrinsics {str(path)!r}: {exc.strerror or exc}") from None
     try:
-        if text.lstrip().startswith("%YAML"):
-            return _opencv_yaml(text)
-        try:
-            doc = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise InputError(f"intrinsics {str(path)!r} is not YAML/JSON: {str(exc).splitlines()[0]}") from None
-        if not isinstance(doc, dict):
-            raise InputError(f"intrinsics {str(path)!r} must be a mapping")
-        if "camera_matrix" in doc:
-            K = doc["camera_matrix"]["data"] if isinstance(doc["camera_matrix"], dict) else doc["camera_matrix"]
-            dist = doc.get("distortion_coefficients", ())
-            D = dist["data"] if isinstance(dist, dict) else dist
-            return PinholeCamera.from_matrix(int(doc["image_width"]), int(doc["image_height"]), K, D)
-        missing = [k for k in ("width", "height", "fx", "fy", "cx", "cy") if k not in doc]
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise InputError(f"cannot read intrinsics {str(path)!r}: not a text file (byte 0x{data[exc.start]:02x} "
+                         f"at line {line} is not UTF-8)") from None
+    if "\x00" in text:
+        raise InputError(f"cannot read intrinsics {str(path)!r}: not a text file (NUL byte)")
+    if text.lstrip().startswith("%YAML"):
+        return _opencv_yaml(path, text)
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"intrinsics {str(path)!r} is not YAML/JSON: {str(exc).splitlines()[0]}") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"intrinsics {str(path)!r} must be a mapping")
+    if "camera_matrix" in doc:
+        missing = [k for k in ("image_width", "image_height") if k not in doc]
         if missing:
             raise InputError(f"intrinsics {str(path)!r} lacks {', '.join(missing)}")
-        d = [float(v) for v in doc.get("distortion", None) or ()]
-        if len(d) not in (0, 4, 5):
-            raise InputError(f"intrinsics distortion must have 4 or 5 coefficients, got {len(d)}")
-        d += [0.0] * (5 - len(d))
-        return PinholeCamera(int(doc["width"]), int(doc["height"]), float(doc["fx"]), float(doc["fy"]),
-                             float(doc["cx"]), float(doc["cy"]), *d)
-    except InputError:
-        raise
-    except (ValueError, TypeError, KeyError, cv2.error) as exc:
-        raise InputError(f"inconsistent intrinsics in {str(path)!r}: {str(exc).strip(chr(39))}") from None
+        width = _int_field(path, "image_width", doc["image_width"])
+        height = _int_field(path, "image_height", doc["image_height"])
+        K = _numbers(path, "camera_matrix", doc["camera_matrix"], (9,))
+        D = _numbers(path, "distortion_coefficients", doc.get("distortion_coefficients") or [], (0, 4, 5))
+        return _camera(path, lambda: PinholeCamera.from_matrix(width, height, K, D))
+    missing = [k for k in ("width", "height", "fx", "fy", "cx", "cy") if k not in doc]
+    if missing:
+        raise InputError(f"intrinsics {str(path)!r} lacks {', '.join(missing)}")
+    width, height = _int_field(path, "width", doc["width"]), _int_field(path, "height", doc["height"])
+    f = {k: _float_field(path, k, doc[k]) for k in ("fx", "fy", "cx", "cy")}
+    d = _numbers(path, "distortion", doc.get("distortion") or [], (0, 4, 5))
+    d += [0.0] * (5 - len(d))
+    return _camera(path, lambda: PinholeCamera(width, height, f["fx"], f["fy"], f["cx"], f["cy"], *d))
 
 
 def _pose_dict(det: MarkerDetection | QrDetection) -> dict[str, Any] | None:
@@ -180,15 +290,18 @@ def register(app: typer.Typer) -> None:
         try:
             if marker_size is not None and intrinsics is None:
                 raise InputError("--marker-size needs --intrinsics FILE to compute poses")
-            if marker_size is not None and not (math.isfinite(marker_size) and marker_size > 0):
-                raise InputError(f"--marker-size must be a positive length in metres, got {marker_size}")
+            if marker_size is not None and not (math.isfinite(marker_size) and 0 < marker_size <= MAX_MARKER_SIZE_M):
+                raise InputError(f"--marker-size must be a positive length in metres, at most {MAX_MARKER_SIZE_M:g}, "
+                                 f"got {marker_size}")
+            if dictionary is not None and not dictionary.strip():
+                raise InputError("--dictionary is empty: give a dictionary name such as DICT_4X4_50")
             want_markers = dictionary is not None or not qr
             name = resolve_dictionary(dictionary or "DICT_4X4_50") if want_markers else None
             camera = load_intrinsics(intrinsics) if intrinsics is not None else None
             img = read_image(image)
             if camera is not None and img.shape[:2] != (camera.height, camera.width):
-                raise InputError(f"image is {img.shape[1]}×{img.shape[0]} px but the intrinsics are for "
-                                 f"{camera.width}×{camera.height}")
+                raise InputError(f"image {str(image)!r} is {img.shape[1]}×{img.shape[0]} px but the intrinsics are "
+                                 f"for {camera.width}×{camera.height} ({str(intrinsics)!r})")
         except (InputError, ValueError) as exc:
             raise fail(str(exc)) from None
         found: list[MarkerDetection | QrDetection] = []
