@@ -100,3 +100,12 @@ def test_options_given_with_a_scenario_override_it(app, tmp_path):
                        "--json"], tmp_path)
     assert res.exit_code == 0, res.stderr
     assert json.loads(res.stdout)["duration_s"] == 3.0
+
+
+def test_an_arena_file_flies_the_localization_of_its_edition(app, tmp_path):
+    (tmp_path / "hall.yaml").write_text("base: ldc2020\nname: hall\n")
+    res = invoke(app, ["sim", "localization", "--arena", "hall.yaml", "--duration", "2", "--out", "runs", "--json"],
+                 tmp_path)
+    assert res.exit_code == 0, res.stderr
+    m = json.loads(res.stdout)
+    assert (m["arena"], m["localization"], m["vehicle"]) == ("hall", "ekf_slam", "rog1")  # §4.2.2 on ROG-1

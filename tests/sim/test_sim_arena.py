@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavgnc.harness.sensing import SensingParams, SensorRig
-from uavgnc.io.arena_yaml import ArenaFileError, builtin_arena_names, load_arena
+from uavgnc.io.arena_yaml import ArenaFileError, builtin_arena_names, builtin_base, load_arena
 from uavgnc.sim.arena import ArenaSpec, BoxObstacle, Pad
 from uavgnc.sim.engine import SimEngine
 from uavgnc.sim.mjcf import build_mjcf
@@ -164,3 +164,16 @@ def test_the_black_wall_comes_with_the_arena_file_drawn_and_degrading_the_vo():
         rig = SensorRig(engine, "rog2", 0, SensingParams(cameras=False))
         assert drawn is expected and bool(rig.suite.config.vo.zones) is expected
         rig.close()
+
+
+def test_builtin_base_follows_a_files_base_chain_not_its_name(tmp_path):
+    """An arena file is of the edition its ``base`` chain starts from, whatever its ``name`` (issue 14: a
+    ``base: ldc2020`` file named otherwise flew the 2021 localization)."""
+    (tmp_path / "hall.yaml").write_text("base: ldc2020\nname: ldc2021\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "mine.yaml").write_text("base: ../hall.yaml\nname: mine\n")
+    (tmp_path / "own.yaml").write_text("name: own\nsize_m: [10, 10, 3]\n")
+    assert builtin_base(tmp_path / "sub" / "mine.yaml") == "ldc2020"
+    assert builtin_base(tmp_path / "hall.yaml") == "ldc2020"
+    assert builtin_base(tmp_path / "own.yaml") is None
+    assert builtin_base("ldc2022") == "ldc2022" and builtin_base("moon") is None
