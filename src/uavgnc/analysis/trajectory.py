@@ -50,20 +50,135 @@ def check_timestamps(t: ArrayLike, name: str) -> None:
                               f"{i + 1})")
 
 
+#: The largest coordinate a pose may have [m] (beyond any map; squares of larger values lose all precision).
+MAX_COORD_M = 1e9
+#: How far a quaternion's norm, or a rotation matrix's RᵀR, may be from unit before the pose is refused.
+ROTATION_TOL = 0.01
+
+
+def _text(path: Path, what: str) -> str:
+    """The UTF-8 text of ``path``; a directory, a missing or a binary file raises ``TrajectoryError``."""
+    if path.is_dir():
+        raise TrajectoryError(f"cannot read {what} {str(path)!r}: is a directory")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise TrajectoryError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise TrajectoryError(f"{path}:{line}: not a text {what} file (byte 0x{data[exc.start]:02x} is not "
+                              "UTF-8)") from None
+    if "\x00" in text:
+        raise TrajectoryError(f"{path}:{text[: text.index(chr(0))].count(chr(10)) + 1}: not a text {what} "
+                              "file (NUL byte)")
+    return text
+
+
+def _rows(path: Path, text: str, sep: str | None, n_min: int, n_max: int, layout: str,
+          items: str = "poses") -> tuple[list[int], Array]:
+    """The numbers of every data line (``#`` comments and blank lines skipped): line numbers and an
+    ``(n, n_fields)`` array; raises ``TrajectoryError`` naming the line, field and value of a bad line."""
+    lines: list[int] = []
+    rows: list[list[float]] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        fields = [f.strip() for f in line.split(sep)] if sep else line.split()
+        if not n_min <= len(fields) <= n_max:
+            want = str(n_min) if n_min == n_max else f"at least {n_min}"
+            raise TrajectoryError(f"{path}:{lineno}: expected {want} numbers ({layout}), got {len(fields)}")
+        try:
+            vals = [float(f) for f in fields]
+        except ValueError:
+            bad = next(f for f in fields if not _is_number(f))
+            raise TrajectoryError(f"{path}:{lineno}: {bad!r} is not a number ({layout})") from None
+        if not all(np.isfinite(vals)):
+            bad = next(f for f, v in zip(fields, vals, strict=True) if not np.isfinite(v))
+            raise TrajectoryError(f"{path}:{lineno}: {bad!r} is not a finite number ({layout})")
+        lines.append(lineno)
+        rows.append(vals)
+    if not rows:
+        raise TrajectoryError(f"{str(path)!r} has no {items}")
+    width = max(len(r) for r in rows)
+    return lines, np.array([r + [0.0] * (width - len(r)) for r in rows], dtype=float)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_poses(path: Path, lines: list[int], xyz: Array, quat: Array | None = None,
+                 rot: Array | None = None) -> None:
+    """Positions within ``MAX_COORD_M`` and rotations within ``ROTATION_TOL`` of unit, naming the line."""
+    far = np.flatnonzero(np.any(np.abs(xyz) > MAX_COORD_M, axis=1))
+    if far.size:
+        i = int(far[0])
+        raise TrajectoryError(f"{path}:{lines[i]}: position {xyz[i].tolist()} is beyond {MAX_COORD_M:g} m")
+    if quat is not None:
+        norm = np.linalg.norm(quat, axis=1)
+        bad = np.flatnonzero(np.abs(norm - 1.0) > ROTATION_TOL)
+        if bad.size:
+            i = int(bad[0])
+            raise TrajectoryError(f"{path}:{lines[i]}: quaternion {quat[i].tolist()} has norm {norm[i]:.4g}, "
+                                  "not 1: not a rotation")
+    if rot is not None:
+        err = np.abs(np.einsum("nji,njk->nik", rot, rot) - np.eye(3)).max(axis=(1, 2))
+        bad = np.flatnonzero(err > ROTATION_TOL)
+        if bad.size:
+            i = int(bad[0])
+            raise TrajectoryError(f"{path}:{lines[i]}: the 3 × 3 part of the pose is not a rotation "
+                                  f"(|RᵀR − I| = {err[i]:.3g})")
+
+
+def _validate(path: Path, fmt: str) -> None:
+    """Check a TUM, KITTI or EuRoC file line by line before evo reads it (evo names neither line nor value)."""
+    text = _text(path, f"{fmt} trajectory")
+    if fmt == "tum":
+        lines, m = _rows(path, text, None, 8, 8, "t x y z qx qy qz qw")
+        _check_poses(path, lines, m[:, 1:4], quat=m[:, 4:8])
+    elif fmt == "kitti":
+        lines, m = _rows(path, text, None, 12, 12, "row-major 3 × 4 [R|t]")
+        pose = m.reshape(-1, 3, 4)
+        _check_poses(path, lines, pose[:, :, 3], rot=pose[:, :, :3])
+    elif fmt == "euroc":
+        lines, m = _rows(path, text, ",", 8, 10_000, "timestamp [ns], p_x p_y p_z, q_w q_x q_y q_z, ...")
+        _check_poses(path, lines, m[:, 1:4], quat=m[:, 4:8])
+
+
 def _read_csv(path: Path) -> PoseTrajectory3D:
-    names = np.genfromtxt(path, delimiter=",", names=True, max_rows=1).dtype.names or ()
-    cols = {n.lower(): n for n in names}
+    text = _text(path, "csv trajectory")
+    first = next((ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
+    names = [f.strip() for f in first.split(",")]
+    cols = {n.lower(): k for k, n in enumerate(names)}
     tkey = next((cols[k] for k in ("t", "time", "timestamp", "t_s") if k in cols), None)
     if tkey is None or not all(k in cols for k in ("x", "y", "z")):
-        raise TrajectoryError(f"CSV {str(path)!r} needs a header with t (or time), x, y, z columns; got {names}")
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    xyz = np.column_stack([data[cols[k]] for k in ("x", "y", "z")]).astype(float)
-    if all(k in cols for k in ("qw", "qx", "qy", "qz")):
-        quat = np.column_stack([data[cols[k]] for k in ("qw", "qx", "qy", "qz")]).astype(float)
-    else:
+        raise TrajectoryError(f"CSV {str(path)!r} needs a header with t (or time), x, y, z columns; got "
+                              f"{tuple(names)}")
+    body = text[text.index(first) + len(first):]
+    n_head = text[: text.index(first)].count("\n") + 1
+    lines, m = _rows(path, body, ",", len(names), len(names), ",".join(names))
+    lines = [ln + n_head for ln in lines]
+    xyz = m[:, [cols[k] for k in ("x", "y", "z")]]
+    quat = m[:, [cols[k] for k in ("qw", "qx", "qy", "qz")]] if all(k in cols for k in ("qw", "qx", "qy", "qz")) \
+        else None
+    _check_poses(path, lines, xyz, quat=quat)
+    if quat is None:
         quat = np.tile([1.0, 0.0, 0.0, 0.0], (xyz.shape[0], 1))
-    return PoseTrajectory3D(positions_xyz=xyz, orientations_quat_wxyz=quat,
-                            timestamps=np.asarray(data[tkey], dtype=float))
+    check_timestamps(m[:, tkey], str(path))
+    return PoseTrajectory3D(positions_xyz=xyz, orientations_quat_wxyz=quat, timestamps=m[:, tkey].copy())
+
+
+def _read_times(times: str | Path) -> Array:
+    path = Path(times)
+    _, m = _rows(path, _text(path, "KITTI time-stamps"), None, 1, 1, "one time stamp [s] a line", "time stamps")
+    return m[:, 0]
 
 
 def default_times_file(path: str | Path) -> Path | None:
@@ -97,8 +212,11 @@ def read_trajectory(path: str | Path, fmt: str = "tum", times: str | Path | None
     path = Path(path)
     if fmt not in FORMATS:
         raise TrajectoryError(f"unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
+    if path.is_dir():
+        raise TrajectoryError(f"cannot read trajectory {str(path)!r}: is a directory")
     if not path.is_file():
         raise TrajectoryError(f"cannot read trajectory {str(path)!r}: no such file")
+    _validate(path, fmt)
     try:
         if fmt == "tum":
             traj = file_interface.read_tum_trajectory_file(path)
@@ -111,7 +229,7 @@ def read_trajectory(path: str | Path, fmt: str = "tum", times: str | Path | None
             times = times if times is not None else default_times_file(path)
             if times is None:
                 raise TrajectoryError(f"KITTI file {str(path)!r} needs a time-stamps file (--times)")
-            t = np.loadtxt(times, dtype=float).reshape(-1)
+            t = _read_times(times)
             if t.size != poses.num_poses:
                 raise TrajectoryError(f"{str(times)!r} has {t.size} time stamps for {poses.num_poses} poses")
             check_timestamps(t, str(path))

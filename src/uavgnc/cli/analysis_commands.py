@@ -19,12 +19,15 @@
     (Figs. 3.2/3.3), ``psd.png`` (Fig. 3.4), ``predictor.png`` (Figs. 3.5/3.6), ``model.json`` and ``report.html``.
 
 ``uavgnc doe TABLE.csv --response COLUMN [--factors A,B,...] [--out DIR] [--json]``
-    One row a run; factors are the two-level columns (default: every column but the response and ``run``).
+    One row a run; factors are two-level columns (default: every column but the response and ``run``, each of
+    which must then have exactly two levels).
     Prints (or, with ``--json``, returns) main effects, interactions, 1-way and 2-way ANOVA tables (F, p) as in
     Tables 3.2–3.4; ``--out`` adds main-effect, interaction and normal-probability plots and ``report.html``.
 
-Bad input (unreadable or malformed files, unsorted or duplicate time stamps, no overlap between estimate and
-ground truth, too few samples for the requested τ) prints one line ``uavgnc: error: ...`` on stderr and exits
+Bad input (unreadable, binary or malformed files named with their line and value, unsorted or duplicate time
+stamps, no overlap between estimate and ground truth, too few samples for the requested τ, a resampling above
+``MAX_RESAMPLED`` samples, an error that does not vary, a factor without exactly two levels, a response that
+does not vary, ``--out`` naming a file) prints one line ``uavgnc: error: ...`` on stderr and exits
 with code 2.
 """
 
@@ -34,6 +37,8 @@ import html
 import json
 import math
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -42,6 +47,15 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from uavgnc.cli.analysis_inputs import (
+    MAX_RESAMPLED,
+    check_design,
+    check_out_folder,
+    check_rate,
+    parse_taus,
+    read_samples,
+    read_table,
+)
 from uavgnc.cli.errors import InputError, fail
 
 # The analysis stack (numba, evo, statsmodels, pandas, matplotlib) is imported inside the commands, so that
@@ -67,33 +81,13 @@ def _dump(obj: dict[str, Any]) -> str:
     return json.dumps(_finite(obj))
 
 
-def read_samples(path: Path) -> np.ndarray:
-    """One column of numbers (``#`` comments allowed)."""
-    try:
-        data = np.loadtxt(path, comments="#", dtype=float, ndmin=2)
-    except OSError as exc:
-        raise InputError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise InputError(f"{str(path)!r} is not a column of numbers: {exc}") from None
-    if data.shape[1] != 1:
-        raise InputError(f"{str(path)!r} has {data.shape[1]} columns: give one column of samples")
-    y = data[:, 0]
-    if not np.all(np.isfinite(y)):
-        raise InputError(f"{str(path)!r} contains NaN or infinite samples")
-    return y
-
-
-def parse_taus(text: str) -> str | np.ndarray:
-    if text in ("octave", "decade", "all"):
-        return text
-    try:
-        t = np.array([float(v) for v in text.split(",") if v.strip()])
-    except ValueError:
-        raise InputError(f"--taus must be octave, decade, all or a comma-separated list of seconds, got "
-                         f"{text!r}") from None
-    if t.size == 0 or not np.all(np.isfinite(t)) or np.any(t <= 0):
-        raise InputError(f"--taus values must be positive seconds, got {text!r}")
-    return t
+@contextmanager
+def _quiet() -> Any:
+    """numpy/statsmodels/evo warnings would add stderr lines; the inputs are checked and the results tested
+    for finiteness instead."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        yield
 
 
 def fit_taus(n: int, rate_hz: float, per_decade: int = 12) -> np.ndarray:
@@ -108,21 +102,21 @@ def _allan(file: Path, rate: float, taus: str, as_json: bool) -> None:
     from uavgnc.analysis.allan import allan_variance
 
     try:
-        if not (math.isfinite(rate) and rate > 0):
-            raise InputError(f"--rate must be a positive number of Hz, got {rate}")
+        check_rate(rate)
         y = read_samples(file)
-        if y.size < 3:
-            raise InputError(f"too few samples ({y.size}) for an Allan deviation: need at least 3")
-        spec = parse_taus(taus)
-        over = allan_variance(y, rate, spec)
-    except (InputError, ValueError) as exc:
-        raise fail(str(exc)) from None
-    n_ok = over.m[(y.size // over.m) - 1 >= 2]
-    adev: list[float | None] = [None] * over.m.size
-    if n_ok.size:
-        non = allan_variance(y, rate, n_ok / rate, overlapping=False)
-        lookup = dict(zip(non.m.tolist(), non.adev.tolist(), strict=True))
-        adev = [lookup.get(int(m)) for m in over.m]
+        spec = parse_taus(taus, y.size, rate)
+        with _quiet():
+            over = allan_variance(y, rate, spec)
+            n_ok = over.m[(y.size // over.m) - 1 >= 2]
+            adev: list[float | None] = [None] * over.m.size
+            if n_ok.size:
+                non = allan_variance(y, rate, n_ok / rate, overlapping=False)
+                lookup = dict(zip(non.m.tolist(), non.adev.tolist(), strict=True))
+                adev = [lookup.get(int(m)) for m in over.m]
+        if not (np.all(np.isfinite(over.avar)) and all(a is None or math.isfinite(a) for a in adev)):
+            raise InputError(f"the Allan variance of {str(file)!r} overflows at {rate:g} Hz: rescale the samples")
+    except ValueError as exc:  # InputError too
+        raise fail(f"{file}: {exc}" if not isinstance(exc, InputError) else str(exc)) from None
     if as_json:
         sys.stdout.write(_dump({"tau": over.tau.tolist(), "adev": adev, "oadev": over.adev.tolist()}) + "\n")
         return
@@ -220,31 +214,34 @@ def _vo_report(out: Path, models: list[dict[str, Any]], preds: list[Any], psds: 
         "</body></html>\n")
 
 
-def _vo_model(estimate: Path, groundtruth: Path, fmt: str, align: str, validate: tuple[Path, Path] | None,
-              method: str, out: Path | None, times: Path | None, max_diff: float, drop: bool, rate: float | None,
-              as_json: bool) -> None:
+def _check_resampled(series: Any, rate: float | None) -> None:
+    """Resource guard: the uniform resampling must stay within ``MAX_RESAMPLED`` samples."""
+    span = float(series.t[-1] - series.t[0])
+    fs = rate if rate is not None else 1.0 / float(np.median(np.diff(series.t)))
+    n = span * fs + 1
+    if not n <= MAX_RESAMPLED:
+        given = f"--rate {rate:g} Hz" if rate is not None else f"the median pose rate {fs:.4g} Hz"
+        raise InputError(f"resampling {span:.4g} s of error at {given} gives {n:.3g} samples: at most "
+                         f"{MAX_RESAMPLED:,} (give a lower --rate)")
+
+
+def _check_varies(err: np.ndarray, est: Path, gt: Path) -> None:
+    """An error axis that does not vary (the estimate is the ground truth, or a shifted copy) has no noise."""
+    for i in range(3):
+        if float(np.std(err[:, i])) <= 1e-12 * max(1.0, float(np.max(np.abs(err[:, i])))):
+            raise InputError(f"the {AXES[i]} error of {str(est)!r} against {str(gt)!r} is constant "
+                             f"({float(err[0, i]):.3g} m): there is no noise to model")
+
+
+def _vo_axes(models: list[dict[str, Any]], err_v: np.ndarray, tv: np.ndarray,
+             fs: float) -> tuple[list[dict[str, Any]], list[Any], list[Any]]:
     from uavgnc.analysis.state_space import (
         ErrorModelParams,
         SteadyStateKalmanPredictor,
         psd_comparison,
         rate_ramp_psd,
     )
-    from uavgnc.analysis.trajectory import TrajectoryError
 
-    try:
-        if method not in ("allan", "ml", "best"):
-            raise InputError(f"--method must be allan or ml, got {method!r}")
-        if rate is not None and not (math.isfinite(rate) and rate > 0):
-            raise InputError(f"--rate must be a positive number of Hz, got {rate}")
-        series = _load_pair(estimate, groundtruth, fmt, align, times, max_diff, drop)
-        _, err, fs = series.resample(rate)
-        val = series
-        if validate:
-            val = _load_pair(validate[0], validate[1], fmt, align, times, max_diff, drop)
-        tv, err_v, _ = val.resample(fs)
-        models = [_axis_model(err[:, i], fs, method) for i in range(3)]
-    except (InputError, TrajectoryError, ValueError) as exc:
-        raise fail(str(exc)) from None
     axes_out, preds, psds = [], [], []
     for i, m in enumerate(models):
         p: ErrorModelParams = m["params"]
@@ -263,6 +260,46 @@ def _vo_model(estimate: Path, groundtruth: Path, fmt: str, align: str, validate:
         if m["ml"] is not None:
             entry["ml_fit"] = m["ml"].to_dict()
         axes_out.append(entry)
+    return axes_out, preds, psds
+
+
+def _vo_model(estimate: Path, groundtruth: Path, fmt: str, align: str, validate: tuple[Path, Path] | None,
+              method: str, out: Path | None, times: Path | None, max_diff: float, drop: bool, rate: float | None,
+              as_json: bool) -> None:
+    from uavgnc.analysis.trajectory import ALIGNMENTS, FORMATS, TrajectoryError
+
+    try:
+        if method not in ("allan", "ml", "best"):
+            raise InputError(f"--method must be allan or ml, got {method!r}")
+        if fmt not in FORMATS:
+            raise InputError(f"--format: unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
+        if align not in ALIGNMENTS:
+            raise InputError(f"--align: unknown alignment {align!r}: use one of {', '.join(ALIGNMENTS)}")
+        if rate is not None:
+            check_rate(rate)
+        if not (math.isfinite(max_diff) and max_diff >= 0):
+            raise InputError(f"--max-diff must be a finite association tolerance >= 0 s, got {max_diff}")
+        check_out_folder(out)
+        with _quiet():
+            series = _load_pair(estimate, groundtruth, fmt, align, times, max_diff, drop)
+            _check_resampled(series, rate)
+            _, err, fs = series.resample(rate)
+            _check_varies(err, estimate, groundtruth)
+            val = series
+            if validate:
+                val = _load_pair(validate[0], validate[1], fmt, align, times, max_diff, drop)
+                _check_resampled(val, fs)
+            tv, err_v, _ = val.resample(fs)
+            if validate:
+                _check_varies(err_v, validate[0], validate[1])
+            models = [_axis_model(err[:, i], fs, method) for i in range(3)]
+            axes_out, preds, psds = _vo_axes(models, err_v, tv, fs)
+        for a in axes_out:
+            if not all(math.isfinite(a[k]) for k in ("N", "K", "Q_B", "T_B")):
+                raise InputError(f"the noise-model fit of axis {a['axis']} of {str(estimate)!r} did not converge "
+                                 f"(N={a['N']}, K={a['K']}, Q_B={a['Q_B']}, T_B={a['T_B']}); try --method allan")
+    except (InputError, TrajectoryError, ValueError) as exc:
+        raise fail(str(exc)) from None
     result = {"axes": axes_out, "ape": series.ape, "n_pairs": series.n_pairs, "alignment": series.alignment,
               "rate_hz": fs}
     if validate:
@@ -312,20 +349,17 @@ def _doe_report(out: Path, res: Any) -> None:
 
 
 def _doe(table_path: Path, response: str, factors: str | None, out: Path | None, as_json: bool) -> None:
-    import pandas as pd
-
     from uavgnc.analysis.doe import analyse
 
     try:
-        try:
-            data = pd.read_csv(table_path, comment="#")
-        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read table {str(table_path)!r}: {exc}") from None
-        names = [f.strip() for f in factors.split(",")] if factors else None
-        k = len(names) if names else max(len([c for c in data.columns if c not in (response, "run")]), 1)
-        res = analyse(data, response, names, orders=(1, 2) if len(data) > 1 + k + k * (k - 1) // 2 else (1,))
+        check_out_folder(out)
+        data, lines = read_table(table_path)
+        names = check_design(table_path, data, lines, response, factors)
+        k = len(names)
+        with _quiet():
+            res = analyse(data, response, names, orders=(1, 2) if len(data) > 1 + k + k * (k - 1) // 2 else (1,))
     except (InputError, ValueError) as exc:
-        raise fail(str(exc).strip("'\"")) from None
+        raise fail(str(exc)) from None
     if out is not None:
         _doe_report(out, res)
     if as_json:
