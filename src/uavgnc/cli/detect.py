@@ -17,8 +17,9 @@
   covariance (6 × 6), reprojection_error_px}`` of the marker in the camera optical frame.
 
 Bad input (unreadable, empty, truncated or binary files, an image above ``MAX_IMAGE_PIXELS`` by its header,
-unknown or empty dictionary, malformed or inconsistent intrinsics naming the field, a size without intrinsics or
-above ``MAX_MARKER_SIZE_M``) prints one line ``uavgnc: error: ...`` on stderr and exits with code 2.
+unknown or empty dictionary, malformed, inconsistent or impossible intrinsics naming the field (``FOCAL_PX``,
+``MAX_DISTORTION``), a size without intrinsics or outside ``MIN_MARKER_SIZE_M`` .. ``MAX_MARKER_SIZE_M``) prints
+one line ``uavgnc: error: ...`` on stderr and exits with code 2.
 """
 
 from __future__ import annotations
@@ -49,8 +50,8 @@ if TYPE_CHECKING:
 #: The largest image ``detect`` decodes [pixels] (a BGR copy is 3 bytes a pixel: 240 MB), checked on the size in
 #: the file's header before decoding.
 MAX_IMAGE_PIXELS = 80_000_000
-#: The largest marker side ``--marker-size`` accepts [m].
-MAX_MARKER_SIZE_M = 1000.0
+#: The marker sides ``--marker-size`` accepts [m] (0.1 mm to 1 km; beyond them PnP under- or overflows).
+MIN_MARKER_SIZE_M, MAX_MARKER_SIZE_M = 1e-4, 1000.0
 
 
 def _header_size(data: bytes) -> tuple[int, int] | None:
@@ -106,12 +107,41 @@ def read_image(path: Path) -> np.ndarray:
     return image
 
 
+#: Focal lengths an intrinsics file may give [px], and the largest |distortion coefficient| (beyond them the
+#: pose solver's arithmetic fails).
+FOCAL_PX = (1.0, 1e6)
+MAX_DISTORTION = 1e4
+
+
+def _check_lens(path: Path, camera: PinholeCamera) -> PinholeCamera:
+    for key in ("fx", "fy"):
+        v = getattr(camera, key)
+        if not FOCAL_PX[0] <= v <= FOCAL_PX[1]:
+            raise InputError(f"{_where(path)}: {key} = {v:g} px is outside [{FOCAL_PX[0]:g}, {FOCAL_PX[1]:g}] px")
+    for key in ("k1", "k2", "p1", "p2", "k3"):
+        v = getattr(camera, key)
+        if abs(v) > MAX_DISTORTION:
+            raise InputError(f"{_where(path)}: distortion {key} = {v:g} is beyond ±{MAX_DISTORTION:g}")
+    return camera
+
+
 def _where(path: Path) -> str:
     return f"intrinsics {str(path)!r}"
 
 
+def _as_number(value: Any) -> Any:
+    """A number written as text (YAML 1.1 reads ``5e2`` as a string) as a float; anything else unchanged."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
 def _int_field(path: Path, key: str, value: Any) -> int:
     """A positive whole number of pixels (``640`` or ``640.0``, not ``640.7``, ``true`` or ``[640]``)."""
+    value = _as_number(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{_where(path)}: {key} must be a whole number of pixels, got {value!r}")
     if not (math.isfinite(value) and value == int(value) and 0 < value <= 1_000_000):
@@ -120,6 +150,7 @@ def _int_field(path: Path, key: str, value: Any) -> int:
 
 
 def _float_field(path: Path, key: str, value: Any) -> float:
+    value = _as_number(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{_where(path)}: {key} must be a number, got {value!r}")
     return float(value)
@@ -141,9 +172,10 @@ def _numbers(path: Path, key: str, value: Any, sizes: tuple[int, ...]) -> list[f
 
 def _camera(path: Path, make: Any) -> PinholeCamera:
     try:
-        return make()
+        camera = make()
     except ValueError as exc:
         raise InputError(f"inconsistent intrinsics in {str(path)!r}: {exc}") from None
+    return _check_lens(path, camera)
 
 
 def _opencv_yaml(path: Path, text: str) -> PinholeCamera:
@@ -290,9 +322,11 @@ def register(app: typer.Typer) -> None:
         try:
             if marker_size is not None and intrinsics is None:
                 raise InputError("--marker-size needs --intrinsics FILE to compute poses")
-            if marker_size is not None and not (math.isfinite(marker_size) and 0 < marker_size <= MAX_MARKER_SIZE_M):
-                raise InputError(f"--marker-size must be a positive length in metres, at most {MAX_MARKER_SIZE_M:g}, "
-                                 f"got {marker_size}")
+            if marker_size is not None and not (math.isfinite(marker_size) and marker_size > 0):
+                raise InputError(f"--marker-size must be a positive length in metres, got {marker_size}")
+            if marker_size is not None and not MIN_MARKER_SIZE_M <= marker_size <= MAX_MARKER_SIZE_M:
+                raise InputError(f"--marker-size must be between {MIN_MARKER_SIZE_M:g} and {MAX_MARKER_SIZE_M:g} m, "
+                                 f"got {marker_size:g}")
             if dictionary is not None and not dictionary.strip():
                 raise InputError("--dictionary is empty: give a dictionary name such as DICT_4X4_50")
             want_markers = dictionary is not None or not qr
