@@ -1,0 +1,127 @@
+"""``vo_model.yaml``: a VO error model (``core.vo_model``) as a file, with the units in its keys.
+
+Written by ``uavgnc vo-model ... --out DIR``; read by ``uavgnc sim ... --vo-model FILE`` and by scenarios (the
+simulated ZED and the companion filters alike)::
+
+    source: "vo-model fit of est.tum against gt.tum (ml)"
+    axes:                       # every axis needs all four coefficients
+      x: {n_m_sqrt_s: 2.06e-4, k_m_per_sqrt_s: 9.27e-3, q_b_m2_per_s: 1.27e-6, t_b_s: 25.06}
+      y: {...}
+      z: {...}
+    conditions:                 # optional: K's growth with speed and altitude (§3.5.4); defaults Table 3.2
+      enabled: true
+      speed_levels_m_s: [0.2, 0.6]
+      altitude_levels_m: [1.0, 2.0]
+      speed_gain: 1.895
+      altitude_gain: 1.153
+
+Every error names the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel
+
+_AXIS_KEYS = tuple(f.name for f in dataclasses.fields(AxisErrorModel))
+_CONDITION_KEYS = tuple(f.name for f in dataclasses.fields(ConditionScaling))
+_TOP_KEYS = ("source", "axes", "conditions")
+
+
+class VoModelFileError(ValueError):
+    """A VO model file that cannot be used (the message names the file, the key and the value)."""
+
+
+def _check_keys(source: str, where: str, data: dict[str, Any], allowed: tuple[str, ...]) -> None:
+    for key in data:
+        if key not in allowed:
+            raise VoModelFileError(f"{source}: unknown key {where}{key!r}; allowed: {', '.join(allowed)}")
+
+
+def _mapping(source: str, where: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise VoModelFileError(f"{source}: {where} must be a mapping, got {value!r}")
+    return value
+
+
+def _build(source: str, where: str, cls: type, data: dict[str, Any], required: tuple[str, ...]) -> Any:
+    for key in required:
+        if key not in data:
+            raise VoModelFileError(f"{source}: {where}.{key} is required (missing)")
+    values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items()}
+    for key, v in values.items():
+        if isinstance(v, bool) and key != "enabled":
+            raise VoModelFileError(f"{source}: {where}.{key} must be a number, got {v!r}")
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise VoModelFileError(f"{source}: {where}: {exc}") from None
+
+
+def parse_vo_model(data: Any, source: str = "<vo model>") -> VoErrorModel:
+    """A :class:`VoErrorModel` from the mapping of a model file; :class:`VoModelFileError` naming the key."""
+    data = _mapping(source, "the file", data)
+    _check_keys(source, "", data, _TOP_KEYS)
+    if "axes" not in data:
+        raise VoModelFileError(f"{source}: axes is required (missing): x, y and z, each with {', '.join(_AXIS_KEYS)}")
+    axes = _mapping(source, "axes", data["axes"])
+    _check_keys(source, "axes.", axes, ("x", "y", "z"))
+    built = {}
+    for name in ("x", "y", "z"):
+        if name not in axes:
+            raise VoModelFileError(f"{source}: axes.{name} is required (missing): every axis needs "
+                                   f"{', '.join(_AXIS_KEYS)}")
+        axis = _mapping(source, f"axes.{name}", axes[name])
+        _check_keys(source, f"axes.{name}.", axis, _AXIS_KEYS)
+        built[name] = _build(source, f"axes.{name}", AxisErrorModel, axis, _AXIS_KEYS)
+    conditions = ConditionScaling()
+    if data.get("conditions") is not None:
+        c = _mapping(source, "conditions", data["conditions"])
+        _check_keys(source, "conditions.", c, _CONDITION_KEYS)
+        conditions = _build(source, "conditions", ConditionScaling, c, ())
+    src = data.get("source", f"file {source}")
+    if not isinstance(src, str):
+        raise VoModelFileError(f"{source}: source must be text, got {src!r}")
+    return VoErrorModel(conditions=conditions, source=src, **built)
+
+
+def load_vo_model(path: str | os.PathLike[str]) -> VoErrorModel:
+    """Read a ``vo_model.yaml``; :class:`VoModelFileError` naming the file, the key and the value."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise VoModelFileError(f"{p}: cannot read the VO model file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise VoModelFileError(f"{p}: the VO model file is not UTF-8 text (byte {exc.start})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise VoModelFileError(f"{p}: invalid YAML: {str(exc).splitlines()[0]}") from None
+    return parse_vo_model(data, str(p))
+
+
+def vo_model_text(model: VoErrorModel) -> str:
+    """The YAML text of ``model`` (what :func:`load_vo_model` reads back to an equal model)."""
+    axes = {name: {k: float(getattr(a, k)) for k in _AXIS_KEYS} for name, a in zip("xyz", model.axes, strict=True)}
+    c = model.conditions
+    conditions = {k: (list(getattr(c, k)) if isinstance(getattr(c, k), tuple) else getattr(c, k))
+                  for k in _CONDITION_KEYS}
+    header = ("# VO position-error model, thesis eq. 3.45-3.47 per axis: N [m sqrt(s)] white output noise,\n"
+              "# K [m/sqrt(s)] random walk, Q_B [m^2/s] and T_B [s] Gauss-Markov; K grows with speed and altitude\n"
+              "# as `conditions` says (Table 3.2). Use it with `uavgnc sim ... --vo-model FILE`.\n")
+    return header + yaml.safe_dump({"source": model.source, "axes": axes, "conditions": conditions},
+                                   sort_keys=False, default_flow_style=None, width=120)
+
+
+def write_vo_model(model: VoErrorModel, path: str | os.PathLike[str]) -> Path:
+    """Write ``model`` to ``path`` (see :func:`vo_model_text`); returns the path."""
+    p = Path(path)
+    p.write_text(vo_model_text(model), encoding="utf-8")
+    return p
