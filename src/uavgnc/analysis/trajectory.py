@@ -215,7 +215,12 @@ def read_trajectory(path: str | Path, fmt: str = "tum", times: str | Path | None
     if path.is_dir():
         raise TrajectoryError(f"cannot read trajectory {str(path)!r}: is a directory")
     if not path.is_file():
-        raise TrajectoryError(f"cannot read trajectory {str(path)!r}: no such file")
+        try:
+            path.open("rb").close()
+            reason = "not a regular file"
+        except OSError as exc:
+            reason = "no such file" if isinstance(exc, FileNotFoundError) else (exc.strerror or str(exc))
+        raise TrajectoryError(f"cannot read trajectory {str(path)!r}: {reason}")
     _validate(path, fmt)
     try:
         if fmt == "tum":
