@@ -380,3 +380,42 @@ def test_the_good_files_of_this_table_are_accepted(app, work):
         assert res.exit_code == 0, (args, res.stderr)
         if args[0] == "plan":  # the hand-derived optima above
             assert json.loads(res.stdout)["mismatches"] == 0, res.stdout
+
+
+def test_an_exact_fit_leaves_f_and_p_out_with_a_warning(app, work):
+    """y = 10 + 2 alt + 5 speed + [yaw = Y] with no noise: the error sum of squares is rounding, so F and p would
+    be ratios of rounding noise (they were 3e29 and 0.58/0.47 for the zero interactions)."""
+    import json
+
+    from _bad_input import invoke
+
+    rows = [(r[0], r[1], r[2], r[3], 10 + 2 * r[1] + 5 * r[2] + (r[3] == "Y")) for r in _doe_rows()]
+    (work / "exact.csv").write_text(_table("run,alt,speed,yaw,y", rows))
+    try:
+        res = invoke(app, ["doe", "exact.csv", "--response", "y", "--json"], work)
+    finally:
+        (work / "exact.csv").unlink()
+    assert res.exit_code == 0, res.stderr
+    assert res.stderr.count("uavgnc: warning:") == 2 and "exactly" in res.stderr
+    out = json.loads(res.stdout)
+    for table in out["anova"].values():
+        assert all(row["F"] is None and row["p"] is None for row in table["table"])
+    assert out["main_effects"]["alt"]["effect"] == pytest.approx(2.0)
+
+
+def test_a_diverged_replay_estimate_is_named():
+    """The replay's safety net behind the sensor limits: a logged estimate beyond 1e7 m, 1e4 m/s or non-finite."""
+    import numpy as np
+
+    from uavgnc.io.px4_replay import ReplayResult, divergence
+
+    states = np.zeros((5, 24))
+    states[:, 0] = 1.0
+    ok = ReplayResult(np.arange(5, dtype=np.int64) * 100_000, states.copy(), 0.5, 0.01)
+    assert divergence(ok) is None
+    states[3, 7] = 6.7e25  # the 1e30 IMU sample's result before the limits
+    why = divergence(ReplayResult(ok.t_us, states, 0.5, 0.01))
+    assert why is not None and "t = 0.300 s" in why
+    states[3, 7] = 0.0
+    states[2, 5] = np.nan
+    assert "t = 0.200 s" in divergence(ReplayResult(ok.t_us, states, 0.5, 0.01))

@@ -360,6 +360,13 @@ def _doe(table_path: Path, response: str, factors: str | None, out: Path | None,
             res = analyse(data, response, names, orders=(1, 2) if len(data) > 1 + k + k * (k - 1) // 2 else (1,))
     except (InputError, ValueError) as exc:
         raise fail(str(exc)) from None
+    for order, a in res.anovas.items():  # an exact fit: F and p would be ratios of rounding noise
+        rows = a.table.set_index("source")["sum_sq"]
+        if rows["Error"] <= 1e-20 * rows["Total"]:
+            a.table.loc[:, ["F", "p"]] = math.nan
+            typer.echo(f"uavgnc: warning: the {order}-way model fits {response!r} exactly (error sum of squares "
+                       f"{rows['Error']:.3g} of {rows['Total']:.4g}, rounding): F and p are undefined, left out",
+                       err=True)
     if out is not None:
         _doe_report(out, res)
     if as_json:
