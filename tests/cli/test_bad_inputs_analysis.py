@@ -287,6 +287,7 @@ CASES = [
     (["vo-model", "est.txt", "gt.txt", "--out", "existing.txt"], "--out"),
     (["vo-model", "est.txt", "gt.txt", "--out", "afile.txt/report"], "--out"),
     (["vo-model", "est.txt", "gt.txt", "--validate", "est.txt"], "--validate"),
+    (["vo-model", "est.txt", "gt.txt", "--times", "k_times.txt"], "--times"),
     # doe
     (["doe", "doe3.csv", "--response", "y"], "'lvl'"), (["doe", "doe3.csv", "--response", "y", "--factors",
                                                          "alt,lvl"], "3 levels"),

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 from evo.core import metrics, sync
+from evo.core.geometry import GeometryException
 from evo.core.trajectory import PoseTrajectory3D
 from evo.tools import file_interface
 from numpy.typing import ArrayLike, NDArray
@@ -299,10 +300,14 @@ def error_series(est: PoseTrajectory3D, ref: PoseTrajectory3D, align: str = "se3
     if ref_a.num_poses < 3:
         raise TrajectoryError(f"only {ref_a.num_poses} poses associate within {max_diff_s} s: need at least 3")
     est_a = copy.deepcopy(est_a)
-    if align == "se3":
-        est_a.align(ref_a, correct_scale=False)
-    elif align == "origin":
-        est_a.align_origin(ref_a)
+    try:
+        if align == "se3":
+            est_a.align(ref_a, correct_scale=False)
+        elif align == "origin":
+            est_a.align_origin(ref_a)
+    except GeometryException as exc:
+        raise TrajectoryError(f"cannot align the estimate with the ground truth ({align}): {exc}; the "
+                              "positions span no plane (all equal or on a line)? try --align origin or none") from None
     ape = metrics.APE(metrics.PoseRelation.translation_part)
     ape.process_data((ref_a, est_a))
     stats = {k: float(v) for k, v in ape.get_all_statistics().items()}

@@ -275,6 +275,9 @@ def _vo_model(estimate: Path, groundtruth: Path, fmt: str, align: str, validate:
             raise InputError(f"--format: unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
         if align not in ALIGNMENTS:
             raise InputError(f"--align: unknown alignment {align!r}: use one of {', '.join(ALIGNMENTS)}")
+        if times is not None and fmt != "kitti":
+            raise InputError(f"--times {str(times)!r} is for --format kitti (time stamps of KITTI pose files); "
+                             f"{fmt} files carry their own")
         if rate is not None:
             check_rate(rate)
         if not (math.isfinite(max_diff) and max_diff >= 0):

@@ -73,6 +73,30 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
             return None
 
 
+# Signatures of the formats whose decoders (libpng, libjpeg, libtiff, libwebp) print complaints on stderr:
+# a file that starts like one of them but that Pillow cannot even open is not handed to OpenCV.
+_PRINTING_DECODERS = (b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff", b"II*\x00", b"MM\x00*", b"RIFF")
+
+
+def _pillow_decode_error(data: bytes) -> str | None:
+    """Why Pillow cannot decode the whole image (a corrupt or truncated file), or None."""
+    import io
+    import warnings
+
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            with Image.open(io.BytesIO(data)) as im:
+                im.load()
+            with Image.open(io.BytesIO(data)) as im:
+                im.verify()  # chunk checksums (PNG), which libpng would complain about on stderr
+        except (OSError, ValueError, SyntaxError, struct_error, Image.DecompressionBombError, EOFError) as exc:
+            return one_line(str(exc))[:160] or type(exc).__name__
+    return None
+
+
 def read_image(path: Path) -> np.ndarray:
     """BGR image of a file (any format OpenCV decodes); refuses images above ``MAX_IMAGE_PIXELS`` from their
     header, before decoding."""
@@ -91,6 +115,12 @@ def read_image(path: Path) -> np.ndarray:
                          "pixels")
     if size is not None and min(size) < 1:
         raise InputError(f"image {str(path)!r} is {size[0]} × {size[1]} px: no pixels")
+    if size is None and data.startswith(_PRINTING_DECODERS):
+        raise InputError(f"cannot decode image {str(path)!r} (corrupt header)")
+    if size is not None:
+        why = _pillow_decode_error(data)
+        if why is not None:  # refused here, before OpenCV's decoders print their own complaints on stderr
+            raise InputError(f"cannot decode image {str(path)!r} (truncated or corrupt: {why})")
     old = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # its warnings would add stderr lines
     try:
@@ -181,7 +211,6 @@ def _camera(path: Path, make: Any) -> PinholeCamera:
 def _opencv_yaml(path: Path, text: str) -> PinholeCamera:
     import cv2
 
-    from uavgnc.perception.camera import PinholeCamera
 
     try:
         fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
@@ -190,23 +219,30 @@ def _opencv_yaml(path: Path, text: str) -> PinholeCamera:
         detail = one_line(str(cause)).split("error: ")[-1][:200]
         raise InputError(f"{_where(path)} is not a valid OpenCV YAML file: {detail}") from None
     try:
-        nodes = {k: fs.getNode(k) for k in ("camera_matrix", "distortion_coefficients", "image_width",
-                                             "image_height")}
-        if nodes["camera_matrix"].empty():
-            raise InputError(f"{_where(path)}: OpenCV calibration file has no camera_matrix")
-        K = nodes["camera_matrix"].mat()
-        D = None if nodes["distortion_coefficients"].empty() else nodes["distortion_coefficients"].mat()
-        size = {}
-        for key in ("image_width", "image_height"):
-            node = nodes[key]
-            if node.empty():
-                raise InputError(f"{_where(path)}: OpenCV calibration file needs {key}")
-            if not (node.isInt() or node.isReal()):
-                raise InputError(f"{_where(path)}: {key} must be a whole number of pixels, got "
-                                 f"{node.string()!r}")
-            size[key] = _int_field(path, key, node.real())
+        return _opencv_nodes(path, fs)
+    except cv2.error as exc:  # a node of the wrong kind (a string or a mapping where a matrix belongs)
+        detail = one_line(str(exc)).split("error: ")[-1][:200]
+        raise InputError(f"{_where(path)}: malformed OpenCV calibration field: {detail}") from None
     finally:
         fs.release()
+
+
+def _opencv_nodes(path: Path, fs: Any) -> PinholeCamera:
+    from uavgnc.perception.camera import PinholeCamera
+
+    nodes = {k: fs.getNode(k) for k in ("camera_matrix", "distortion_coefficients", "image_width", "image_height")}
+    if nodes["camera_matrix"].empty():
+        raise InputError(f"{_where(path)}: OpenCV calibration file has no camera_matrix")
+    K = nodes["camera_matrix"].mat()
+    D = None if nodes["distortion_coefficients"].empty() else nodes["distortion_coefficients"].mat()
+    size = {}
+    for key in ("image_width", "image_height"):
+        node = nodes[key]
+        if node.empty():
+            raise InputError(f"{_where(path)}: OpenCV calibration file needs {key}")
+        if not (node.isInt() or node.isReal()):
+            raise InputError(f"{_where(path)}: {key} must be a whole number of pixels, got {node.string()!r}")
+        size[key] = _int_field(path, key, node.real())
     if K is None or np.asarray(K).size != 9:
         raise InputError(f"{_where(path)}: camera_matrix must be a 3 × 3 !!opencv-matrix")
     if D is not None and np.asarray(D).size not in (0, 4, 5):
