@@ -126,6 +126,7 @@ def _files() -> dict[str, bytes | str]:
         "marker.png": _png(64, 48, b"".join(b"\x00" + bytes([255] * 64) for _ in range(48))),
         "huge.png": _png(20000, 20000), "big.png": _png(10000, 9000),
         "cut.png": _png(64, 48, b"".join(b"\x00" + bytes([255] * 64) for _ in range(48)))[:60],
+        "crc.png": _png(64, 48, b"".join(b"\x00" + bytes([255] * 64) for _ in range(48))).replace(b"IHDR", b"IHDr"),
         "cam.yaml": "width: 64\nheight: 48\nfx: 50\nfy: 50\ncx: 31.5\ncy: 23.5\n",
         "cam_small.yaml": "width: 32\nheight: 48\nfx: 50\nfy: 50\ncx: 15.5\ncy: 23.5\n",
         "cam_nan.yaml": "width: 64\nheight: 48\nfx: .nan\nfy: 50\ncx: 31.5\ncy: 23.5\n",
@@ -143,6 +144,8 @@ def _files() -> dict[str, bytes | str]:
         "cv_word.yaml": "%YAML:1.0\n---\nimage_width: abc\nimage_height: 48\ncamera_matrix: !!opencv-matrix\n"
                         "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 50., 0., 31.5, 0., 50., 23.5, 0., 0., 1. ]\n",
         "cv_nok.yaml": "%YAML:1.0\n---\nimage_width: 64\nimage_height: 48\n",
+        "cv_kind.yaml": "%YAML:1.0\n---\nimage_width: 64\nimage_height: 48\ncamera_matrix:\n   rows: 3\n   cols: 3\n"
+                        "   data: [ 50., 0., 31.5, 0., 50., 23.5, 0., 0., 1. ]\n",
         # ekf replay
         "replay.csv": "\n".join(_replay()) + "\n",
         "replay_1e30.csv": "\n".join([*_replay(0.1), "100000,imu,1e30,0,-9.8,0,0,0", *_replay(0.2)[75:]]) + "\n",
@@ -268,6 +271,8 @@ CASES = [
      "k_short_times.txt"),
     (["vo-model", "k_est.txt", "k_gt.txt", "--format", "kitti", "--times", "k_nan_times.txt"], "k_nan_times.txt:3"),
     (["vo-model", "k_est.txt", "k_gt.txt", "--format", "kitti"], "--times"),
+    # the KITTI ground truth runs along a line: no rotation is determined
+    (["vo-model", "k_est.txt", "k_gt.txt", "--format", "kitti", "--times", "k_times.txt"], "--align"),
     (["vo-model", "est.txt", "gt.txt", "--format", "kitti"], "est.txt:1"),
     (["vo-model", "est.txt", "gt.txt", "--format", "euroc"], "est.txt:1"),
     (["vo-model", "est_header.csv", "gt.csv", "--format", "csv"], "est_header.csv"),
@@ -314,6 +319,7 @@ CASES = [
     (["doe", "doe.csv", "--response", "y", "--out", "afile.txt/report"], "--out"),
     # detect: images, intrinsics, options
     (["detect", "huge.png"], "huge.png"), (["detect", "big.png"], "10000 × 9000"), (["detect", "cut.png"], "cut.png"),
+    (["detect", "crc.png"], "crc.png"),
     (["detect", "marker.png", "--dictionary", ""], "--dictionary"),
     (["detect", "marker.png", "--dictionary", "5x5_42"], "5x5_42"),
     (["detect", "marker.png", "--marker-size", "0.2"], "--intrinsics"),
@@ -322,7 +328,7 @@ CASES = [
     *[(["detect", "marker.png", "--intrinsics", name], name) for name in (
         "cam_nan.yaml", "cam_word.yaml", "cam_frac.yaml", "cam_bool.yaml", "cam_huge.yaml", "cam_neg.yaml",
         "cam_k.yaml", "cam_dist.yaml", "cam_short.yaml", "cam_list.yaml", "cam_unclosed.yaml", "ros_k3.yaml",
-        "cv_broken.yaml", "cv_word.yaml", "cv_nok.yaml", "cam_small.yaml")],
+        "cv_broken.yaml", "cv_word.yaml", "cv_nok.yaml", "cv_kind.yaml", "cam_small.yaml")],
     (["detect", "marker.png", "--intrinsics", "cam_word.yaml"], "fx"),
     (["detect", "marker.png", "--intrinsics", "cv_word.yaml"], "image_width"),
     # ekf replay: rows, reference
