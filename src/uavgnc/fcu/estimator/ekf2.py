@@ -6,7 +6,9 @@ the oldest sample of that FIFO, i.e. on the *delayed fusion horizon* (the larges
 predicts (A.1–A.9), then takes from each sensor FIFO the newest sample valid at or before that time and fuses
 it (§A.2) — the *control* part of each aiding source (when: timing, gates, resets) lives here, the *fusion*
 part (model, Jacobian, noise) in ``ekf2_aiding``. Finally the output predictor is pulled towards the
-delayed EKF state (A.19).
+delayed EKF state (A.19). Sources not enabled in ``Ekf2Params`` (``use_*``) are ignored, and the horizon is the
+largest delay of the enabled ones (``Ekf2Params.max_delay_us``). External vision is fused with the variances it
+reports where they exceed the parameters' (PX4 ``EKF2_EV_NOISE_MD``, ``Ekf2Params.ev_noise_mode``).
 
 Frames: NED/FRD inside; ``handle`` converts the FLU/ENU messages of the bus and ``state`` returns the ENU/FLU
 ``Odometry`` of the output predictor (DESIGN.md). The ``set_*`` methods take NED/FRD data directly (replay).
@@ -42,6 +44,7 @@ from uavgnc.fcu.estimator.ekf2_inputs import (
     EvSample,
     FlowSample,
     GpsSample,
+    ev_variance,
     flow_rate_frd,
     pressure_altitude,
     vision_sample,
@@ -81,9 +84,10 @@ class Ekf2:
                  declination_model: Callable[[float, float, float], float] | None = None,
                  vision_frames: tuple[str, ...] = ("odom",),
                  range_frames: tuple[str, ...] = ("lidar_down", "teraranger", "range_down")) -> None:
-        if height_source not in ("baro", "range", "ev"):
-            raise ValueError(f"height_source must be 'baro', 'range' or 'ev', got {height_source!r}")
         p = self.params = params or Ekf2Params()
+        self._enabled = {"gps": p.use_gps, "baro": p.use_baro, "mag": True, "range": p.use_range,
+                         "flow": p.use_flow, "ev": p.use_ev}
+        self._check_height_source(height_source)
         self.height_source = height_source
         self.gps_declination_deg = gps_declination_deg
         self.declination_model = declination_model
@@ -215,8 +219,12 @@ class Ekf2:
         """Rotation-compensated flow rate about the FRD x/y axes [rad/s] (A.12–A.13)."""
         self._push("flow", t_us, FlowSample(np.asarray(rate_frd, float), int(quality)))
 
-    def set_vision(self, t_us: int, pos_ned: Array | None, yaw: float | None, vel_body_frd: Array | None) -> None:
-        self._push("ev", t_us, EvSample(pos_ned, yaw, vel_body_frd))
+    def set_vision(self, t_us: int, pos_ned: Array | None, yaw: float | None, vel_body_frd: Array | None,
+                   pos_var_ned: Array | None = None, yaw_var: float | None = None,
+                   vel_var_frd: Array | None = None) -> None:
+        """External vision (NED/FRD) with the variances it reports (None: not reported; ``ev_noise_mode``
+        decides whether they are used)."""
+        self._push("ev", t_us, EvSample(pos_ned, yaw, vel_body_frd, pos_var_ned, yaw_var, vel_var_frd))
 
     def set_in_air(self, in_air: bool) -> None:
         self.in_air = bool(in_air)
@@ -224,14 +232,23 @@ class Ekf2:
     def set_height_source(self, height_source: str) -> None:
         """Switch the vertical-position source; a range finder taken over in flight gets the offset ``h_off``
         of A.15 that makes its first reading match the current height estimate (no jump)."""
-        if height_source not in ("baro", "range", "ev"):
-            raise ValueError(f"height_source must be 'baro', 'range' or 'ev', got {height_source!r}")
+        self._check_height_source(height_source)
         if height_source == "range" and self.height_source != "range":
             self._range_offset = None
             self._range_offset_from_estimate = self.initialised
         self.height_source = height_source
 
+    def _check_height_source(self, height_source: str) -> None:
+        sources = {"baro": "use_baro", "range": "use_range", "ev": "use_ev"}
+        if height_source not in sources:
+            raise ValueError(f"height_source must be 'baro', 'range' or 'ev', got {height_source!r}")
+        if not getattr(self.params, sources[height_source]):
+            raise ValueError(f"height_source {height_source!r} needs Ekf2Params.{sources[height_source]}=True, "
+                             "got False")
+
     def _push(self, name: str, t_us: int, value: object) -> None:
+        if not self._enabled[name]:  # a disabled source: not fused, and the horizon does not wait for it
+            return
         if isinstance(value, np.ndarray) and not np.isfinite(value).all():
             return
         if isinstance(value, float) and not math.isfinite(value):
@@ -255,7 +272,7 @@ class Ekf2:
 
     def _handle_vision(self, m: Odometry) -> None:
         ev = vision_sample(m)
-        self.set_vision(m.t_us, ev.pos_ned, ev.yaw, ev.vel_body_frd)
+        self.set_vision(m.t_us, ev.pos_ned, ev.yaw, ev.vel_body_frd, ev.pos_var_ned, ev.yaw_var, ev.vel_var_frd)
 
     # --- the delayed-horizon cycle -----------------------------------------------------------------------
     def _step(self, imu: ImuDelta) -> None:
@@ -411,32 +428,34 @@ class Ekf2:
         if sample is None:
             return
         p, core, ev = self.params, self.core, sample[1]
+        mode = p.ev_noise_mode
         if ev.yaw is not None:
             self._last_ev_yaw_us = t
-            self.innovations["ev_yaw"] = aid.fuse_yaw(core, ev.yaw, p.ev_yaw_noise**2, p.ev_yaw_gate)
+            yaw_var = float(ev_variance(p.ev_yaw_noise, ev.yaw_var, mode, 1)[0])
+            self.innovations["ev_yaw"] = aid.fuse_yaw(core, ev.yaw, yaw_var, p.ev_yaw_gate)
         if ev.pos_ned is not None and np.all(np.isfinite(ev.pos_ned)):
             axes = [0, 1, 2] if self.height_source == "ev" else [0, 1]
+            pos_var = ev_variance(p.ev_pos_noise, ev.pos_var_ned, mode, 3)
             if not self._ev_pos_fusing and not self._gps_fusing:  # start: reset the position to vision
                 if self.height_source == "ev":
-                    self._reset_states(slice(9, 10), ev.pos_ned[2:], p.ev_pos_noise**2)
-                self.reset_position_ne(ev.pos_ned[:2], p.ev_pos_noise**2)
+                    self._reset_states(slice(9, 10), ev.pos_ned[2:], float(pos_var[2]))
+                self._reset_position_ne_var(ev.pos_ned[:2], pos_var[:2])
                 self._ev_pos_fusing = True
             if not self._gps_fusing:
                 if self.height_source == "ev" and self._fallback_offset is not None:
                     # vision is back after the range finder held the height: reset the height to vision (as
                     # PX4 does on a height-source change) so that the offset built up meanwhile — a box under
                     # the vehicle — does not make the gate reject the returning vision on every axis
-                    self._reset_states(slice(9, 10), ev.pos_ned[2:], p.ev_pos_noise**2)
+                    self._reset_states(slice(9, 10), ev.pos_ned[2:], float(pos_var[2]))
                     self._fallback_offset = None
-                result = aid.fuse_position(core, ev.pos_ned, np.full(3, p.ev_pos_noise**2), p.ev_pos_gate, axes,
-                                           source="ev_pos")
+                result = aid.fuse_position(core, ev.pos_ned, pos_var, p.ev_pos_gate, axes, source="ev_pos")
                 self.innovations["ev_pos"] = result
                 self._last_aid_us = t
                 if self.height_source == "ev" and result.fused:  # a rejected height does not count as one
                     self._last_ev_height_us = t
         if ev.vel_body_frd is not None:
-            self.innovations["ev_vel"] = aid.fuse_ev_velocity(core, ev.vel_body_frd, np.full(3, p.ev_vel_noise**2),
-                                                              p.ev_vel_gate)
+            vel_var = ev_variance(p.ev_vel_noise, ev.vel_var_frd, mode, 3)
+            self.innovations["ev_vel"] = aid.fuse_ev_velocity(core, ev.vel_body_frd, vel_var, p.ev_vel_gate)
             self._last_aid_us = t
 
     def _ev_yaw_recent(self, t: int) -> bool:
@@ -471,7 +490,12 @@ class Ekf2:
         self._reset_states(V_IDX, np.asarray(v_ned, float), variance)
 
     def reset_position_ne(self, p_ne: Array, variance: float) -> None:
-        self._reset_states(slice(7, 9), np.asarray(p_ne, float), variance)
+        self._reset_position_ne_var(p_ne, np.full(2, variance))
+
+    def _reset_position_ne_var(self, p_ne: Array, variance_ne: Array) -> None:
+        """North/east position reset with a variance per axis (PX4 ``resetHorizontalPositionTo``)."""
+        self._reset_states(slice(7, 9), np.asarray(p_ne, float), 1.0)
+        self.core.P[7, 7], self.core.P[8, 8] = float(variance_ne[0]), float(variance_ne[1])
         self.output.reset(self.output.latest.t_us if self.output.latest else 0, self.core.x[Q_IDX],
                           self.core.x[V_IDX], self.core.x[P_IDX])
 
