@@ -94,6 +94,9 @@ def _pillow_decode_error(data: bytes) -> str | None:
                 im.verify()  # chunk checksums (PNG), which libpng would complain about on stderr
         except (OSError, ValueError, SyntaxError, struct_error, Image.DecompressionBombError, EOFError) as exc:
             return one_line(str(exc))[:160] or type(exc).__name__
+    end = data.rfind(b"IEND")
+    if data.startswith(_PRINTING_DECODERS[0]) and data[end + 4:end + 8] != b"\xaeB`\x82":
+        return "IEND chunk checksum"  # Pillow's verify stops before it
     return None
 
 
