@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel
+from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel, YawDriftModel
 from uavgnc.io.vo_model_yaml import VoModelFileError, load_vo_model, parse_vo_model, write_vo_model
 
 RUN9 = AxisErrorModel()  # §3.5.3: K² = 8.59e-5, N² = 4.26e-8, Q_B = 1.27e-6, T_B = 25.06
@@ -72,7 +72,7 @@ def dataclass_k(axis, factor):
 
 def test_yaml_round_trip(tmp_path):
     model = VoErrorModel(x=RUN9, y=RUN9.scaled(2.0), z=AxisErrorModel(1e-3, 2e-3, 3e-6, 4.0),
-                         conditions=ConditionScaling(speed_gain=0.5), source="a fit")
+                         yaw=YawDriftModel(1e-4, 2e-3), conditions=ConditionScaling(speed_gain=0.5), source="a fit")
     assert load_vo_model(write_vo_model(model, tmp_path / "vo_model.yaml")) == model
 
 
@@ -92,3 +92,10 @@ def test_bad_model_files_name_the_key(data, fragment):
     with pytest.raises(VoModelFileError, match=None) as err:
         parse_vo_model(data, "m.yaml")
     assert str(err.value).startswith("m.yaml: ") and fragment in str(err.value), str(err.value)
+
+
+def test_yaw_drift_variance_and_its_matched_psd():
+    yaw = YawDriftModel()  # σ_b = 3°/600 s, σ_rw = 1e-3 rad/√s
+    assert math.degrees(math.sqrt(yaw.variance(600.0))) == pytest.approx(math.hypot(3.0, 1.4), abs=0.05)
+    assert yaw.matched_random_walk_psd(10.0) == pytest.approx((math.radians(3.0) / 600) ** 2 * 10 + 1e-6)
+    assert yaw.scaled(3.0).variance(100.0) == pytest.approx(9 * yaw.variance(100.0))

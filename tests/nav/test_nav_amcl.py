@@ -20,13 +20,13 @@ import pytest
 from uavgnc.core.messages import Odometry, PointCloud
 from uavgnc.core.rotations import euler_to_quat, quat_mul, quat_to_rotmat, rotmat_to_quat, wrap_angle, yaw_of_quat
 from uavgnc.core.transforms import Transform
+from uavgnc.core.vo_model import AxisErrorModel, VoErrorModel, YawDriftModel
 from uavgnc.io.arena_yaml import load_arena
 from uavgnc.nav.amcl import Amcl, AmclParams
 from uavgnc.nav.likelihood_field import LikelihoodField, LikelihoodFieldParams, OccupancyMap2D
 from uavgnc.nav.particle_set import kld_sample_size, systematic_resample, wrap
 from uavgnc.nav.scan import ScanParams, make_scan
 from uavgnc.sim.arena import BoxObstacle
-from uavgnc.sim.sensors.noise import VoErrorParams
 from uavgnc.sim.sensors.vo import VisualOdometry, VoParams
 
 ALTITUDE_M = 1.5
@@ -181,9 +181,9 @@ class World:
 def drifting_vo(rng, k2_scale=1.0, yaw_sigma_deg_600s=3.0) -> VisualOdometry:
     """The §3.5.3 VO (RRW ``K²`` scaled by ``k2_scale``) with a per-run yaw drift rate σ of
     ``yaw_sigma_deg_600s`` degrees per 600 s."""
-    err = VoErrorParams(rrw_k2_m2_s=8.59e-5 * k2_scale)
-    return VisualOdometry(VoParams(error=err, yaw_drift_rate_sigma_rad_s=math.radians(yaw_sigma_deg_600s) / 600.0,
-                                   latency_s=0.0), rng)
+    axis = AxisErrorModel(k_m_per_sqrt_s=math.sqrt(8.59e-5 * k2_scale))
+    yaw = YawDriftModel(rate_sigma_rad_s=math.radians(yaw_sigma_deg_600s) / 600.0)
+    return VisualOdometry(VoParams(error=VoErrorModel(axis, axis, axis, yaw=yaw), latency_s=0.0), rng)
 
 
 def odom_pose2d(o: Odometry) -> np.ndarray:

@@ -137,8 +137,35 @@ class ConditionScaling:
 
 
 @dataclass(frozen=True)
+class YawDriftModel:
+    """The VO heading drift ψ_d = b t + random walk, b ~ N(0, σ_b²) per run (Fig. 4.7: a few degrees in ~10 min;
+    σ of ψ_d at 600 s ≈ 3.3° with the defaults)."""
+
+    rate_sigma_rad_s: float = unit("rad/s", math.radians(3.0) / 600.0, "σ_b: std of the per-run drift rate")
+    random_walk_rad_sqrt_s: float = unit("rad/√s", 1.0e-3, "density of the heading random walk")
+
+    def __post_init__(self) -> None:
+        check_non_negative("YawDriftModel", rate_sigma_rad_s=self.rate_sigma_rad_s,
+                           random_walk_rad_sqrt_s=self.random_walk_rad_sqrt_s)
+
+    def variance(self, elapsed_s: float) -> float:
+        """Var ψ_d after ``elapsed_s`` [rad²]: (σ_b t)² + σ_rw² t."""
+        return (self.rate_sigma_rad_s * elapsed_s) ** 2 + self.random_walk_rad_sqrt_s**2 * elapsed_s
+
+    def matched_random_walk_psd(self, horizon_s: float) -> float:
+        """PSD [rad²/s] of the random walk with the drift's increment variance over ``horizon_s``:
+        σ_b² h + σ_rw² (the increment b h + rw has variance σ_b² h² + σ_rw² h)."""
+        check_positive("YawDriftModel.matched_random_walk_psd", horizon_s=horizon_s)
+        return self.variance(horizon_s) / horizon_s
+
+    def scaled(self, drift: float) -> YawDriftModel:
+        return YawDriftModel(self.rate_sigma_rad_s * drift, self.random_walk_rad_sqrt_s * drift)
+
+
+@dataclass(frozen=True)
 class VoErrorModel:
-    """The VO position-error model of three axes (map-aligned x, y, z of ``odom``) and its condition scaling.
+    """The VO error model: position error of three axes (x, y, z of ``odom``), heading drift, and the condition
+    scaling of K.
 
     Defaults: §3.5.3 (run 9, x axis, used for every axis as the thesis does) and Table 3.2. ``source`` says where
     the numbers come from (a fit's files, the thesis).
@@ -147,6 +174,7 @@ class VoErrorModel:
     x: AxisErrorModel = field(default_factory=AxisErrorModel, metadata={"unit": "", "doc": "x axis"})
     y: AxisErrorModel = field(default_factory=AxisErrorModel, metadata={"unit": "", "doc": "y axis"})
     z: AxisErrorModel = field(default_factory=AxisErrorModel, metadata={"unit": "", "doc": "z axis"})
+    yaw: YawDriftModel = field(default_factory=YawDriftModel, metadata={"unit": "", "doc": "heading drift"})
     conditions: ConditionScaling = field(default_factory=ConditionScaling,
                                          metadata={"unit": "", "doc": "speed/altitude scaling of K (§3.5.4)"})
     source: str = unit("", "thesis §3.5.3 (run 9, x axis) and Table 3.2", "where the numbers come from")
@@ -158,7 +186,7 @@ class VoErrorModel:
     def scaled(self, drift: float = 1.0, noise: float = 1.0) -> VoErrorModel:
         """Every axis :meth:`AxisErrorModel.scaled` (the stress cases: VO drift × 3, × 0.3)."""
         return dataclasses.replace(self, x=self.x.scaled(drift, noise), y=self.y.scaled(drift, noise),
-                                   z=self.z.scaled(drift, noise), source=f"{self.source}, drift x{drift:g}"
+                                   z=self.z.scaled(drift, noise), yaw=self.yaw.scaled(drift), source=f"{self.source}, drift x{drift:g}"
                                    + (f", noise x{noise:g}" if noise != 1.0 else ""))
 
     def drift_psd(self, horizon_s: float, speed_m_s: float, altitude_m: float) -> tuple[float, float, float]:

@@ -33,6 +33,7 @@ import numpy as np
 
 from uavgnc.core.messages import CompressedImage, Message
 from uavgnc.core.params import check_positive, unit
+from uavgnc.core.vo_model import VoErrorModel
 from uavgnc.perception.camera import PinholeCamera
 from uavgnc.perception.markers import MarkerDetector
 from uavgnc.perception.poles import PoleDetector
@@ -141,7 +142,14 @@ class SensingParams:
     rendered_cameras: tuple[str, ...] | None = unit("", None, "rendered mode: the cameras rendered and detected "
                                                     "on (None: all; the others stay fast)")
     geometric_depth: bool = unit("", False, "ZED point clouds by ray casting (sim.ray_depth), not rendering")
-    vo_drift_scale: float = unit("", 1.0, "VO drift ×: K (rate random walk) and the yaw drift (Fig. 4.21 stress)")
+    vo_model: VoErrorModel | None = unit("", None, "the ZED's error model (core.vo_model; None: the §3.5.3 one)")
+    vo_drift_scale: float = unit("", 1.0, "VO drift ×: the model's K, √Q_B and yaw drift (Fig. 4.21 stress)")
+
+    @property
+    def effective_vo_model(self) -> VoErrorModel:
+        """The model the simulated ZED draws from: ``vo_model`` (default §3.5.3) scaled by ``vo_drift_scale``."""
+        model = self.vo_model or VoErrorModel()
+        return model if self.vo_drift_scale == 1.0 else model.scaled(drift=self.vo_drift_scale)
 
     def __post_init__(self) -> None:
         check_positive("SensingParams", point_cloud_stride=self.point_cloud_stride, vo_drift_scale=self.vo_drift_scale)
@@ -174,13 +182,8 @@ class SensorRig:
         black_wall = engine.arena.black_wall if p.black_wall is None else p.black_wall
         zones = (LDC_BLACK_WALL,) if black_wall else ()
         config = vehicle_sensor_config(vehicle, zones)
-        if config.vo is not None and p.vo_drift_scale != 1.0:
-            k = p.vo_drift_scale
-            vo = config.vo
-            config = dataclasses.replace(config, vo=dataclasses.replace(
-                vo, error=dataclasses.replace(vo.error, rrw_k2_m2_s=vo.error.rrw_k2_m2_s * k * k),
-                yaw_drift_rate_sigma_rad_s=vo.yaw_drift_rate_sigma_rad_s * k,
-                yaw_random_walk_rad_sqrt_s=vo.yaw_random_walk_rad_sqrt_s * k))
+        if config.vo is not None:
+            config = dataclasses.replace(config, vo=dataclasses.replace(config.vo, error=p.effective_vo_model))
         self.suite = SensorSuite(engine, config, int(suite_seq.generate_state(1)[0]))
         specs = vehicle_cameras(vehicle)
         names = [c.name for c in specs]

@@ -8,6 +8,9 @@ simulated ZED and the companion filters alike)::
       x: {n_m_sqrt_s: 2.06e-4, k_m_per_sqrt_s: 9.27e-3, q_b_m2_per_s: 1.27e-6, t_b_s: 25.06}
       y: {...}
       z: {...}
+    yaw:                        # optional: heading drift (defaults Fig. 4.7)
+      rate_sigma_rad_s: 8.7e-5
+      random_walk_rad_sqrt_s: 1.0e-3
     conditions:                 # optional: K's growth with speed and altitude (§3.5.4); defaults Table 3.2
       enabled: true
       speed_levels_m_s: [0.2, 0.6]
@@ -27,11 +30,12 @@ from typing import Any
 
 import yaml
 
-from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel
+from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel, YawDriftModel
 
 _AXIS_KEYS = tuple(f.name for f in dataclasses.fields(AxisErrorModel))
 _CONDITION_KEYS = tuple(f.name for f in dataclasses.fields(ConditionScaling))
-_TOP_KEYS = ("source", "axes", "conditions")
+_YAW_KEYS = tuple(f.name for f in dataclasses.fields(YawDriftModel))
+_TOP_KEYS = ("source", "axes", "yaw", "conditions")
 
 
 class VoModelFileError(ValueError):
@@ -80,6 +84,11 @@ def parse_vo_model(data: Any, source: str = "<vo model>") -> VoErrorModel:
         axis = _mapping(source, f"axes.{name}", axes[name])
         _check_keys(source, f"axes.{name}.", axis, _AXIS_KEYS)
         built[name] = _build(source, f"axes.{name}", AxisErrorModel, axis, _AXIS_KEYS)
+    yaw = YawDriftModel()
+    if data.get("yaw") is not None:
+        y = _mapping(source, "yaw", data["yaw"])
+        _check_keys(source, "yaw.", y, _YAW_KEYS)
+        yaw = _build(source, "yaw", YawDriftModel, y, ())
     conditions = ConditionScaling()
     if data.get("conditions") is not None:
         c = _mapping(source, "conditions", data["conditions"])
@@ -88,7 +97,7 @@ def parse_vo_model(data: Any, source: str = "<vo model>") -> VoErrorModel:
     src = data.get("source", f"file {source}")
     if not isinstance(src, str):
         raise VoModelFileError(f"{source}: source must be text, got {src!r}")
-    return VoErrorModel(conditions=conditions, source=src, **built)
+    return VoErrorModel(yaw=yaw, conditions=conditions, source=src, **built)
 
 
 def load_vo_model(path: str | os.PathLike[str]) -> VoErrorModel:
@@ -116,7 +125,8 @@ def vo_model_text(model: VoErrorModel) -> str:
     header = ("# VO position-error model, thesis eq. 3.45-3.47 per axis: N [m sqrt(s)] white output noise,\n"
               "# K [m/sqrt(s)] random walk, Q_B [m^2/s] and T_B [s] Gauss-Markov; K grows with speed and altitude\n"
               "# as `conditions` says (Table 3.2). Use it with `uavgnc sim ... --vo-model FILE`.\n")
-    return header + yaml.safe_dump({"source": model.source, "axes": axes, "conditions": conditions},
+    yaw = {k: float(getattr(model.yaw, k)) for k in _YAW_KEYS}
+    return header + yaml.safe_dump({"source": model.source, "axes": axes, "yaw": yaw, "conditions": conditions},
                                    sort_keys=False, default_flow_style=None, width=120)
 
 

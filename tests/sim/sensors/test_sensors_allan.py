@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 import yaml
 
+from uavgnc.core.vo_model import AxisErrorModel
 from uavgnc.sim.sensors.imu import ImuNoise, ImuParams
-from uavgnc.sim.sensors.noise import VoErrorParams, avar_random_walk, avar_white
+from uavgnc.sim.sensors.noise import avar_random_walk, avar_white, vo_avar_sampled
 from uavgnc.sim.sensors.vo import vo_error_series
 
 HOUR_S = 3600.0
@@ -38,7 +39,7 @@ def _oavar(series: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_vo_error_adev_matches_eq_3_33_within_5_percent():
-    params, rate = VoErrorParams(), 30.0
+    params, rate = AxisErrorModel(), 30.0
     rng = np.random.default_rng(2024)
     avar = []
     for _ in range(30):
@@ -49,7 +50,7 @@ def test_vo_error_adev_matches_eq_3_33_within_5_percent():
     assert taus[0] == pytest.approx(0.1) and taus[-1] == pytest.approx(100.0)
     np.testing.assert_array_less(np.abs(adev / model - 1.0), 0.05)
     # the residual at τ = 0.1 s (≈ +2.4 %) is the point sampling of the random walk (m = 3 samples per cluster):
-    exact = np.sqrt(params.avar_sampled(np.round(taus * rate).astype(int), 1 / rate))
+    exact = np.sqrt(vo_avar_sampled(params, np.round(taus * rate).astype(int), 1 / rate))
     np.testing.assert_array_less(np.abs(adev / exact - 1.0), 0.03)
 
 
@@ -83,6 +84,6 @@ def test_imu_defaults_are_the_euroc_adis16448_values():
 
 
 def test_vo_defaults_are_the_thesis_values():
-    p = VoErrorParams()
-    assert (p.rrw_k2_m2_s, p.arw_n2_m2s, p.gm_q_b_m2_s, p.gm_t_b_s) == (8.59e-5, 4.26e-8, 1.27e-6, 25.06)
+    p = AxisErrorModel()
+    assert (p.k2, p.n2, p.q_b_m2_per_s, p.t_b_s) == pytest.approx((8.59e-5, 4.26e-8, 1.27e-6, 25.06), rel=1e-12)
     assert math.sqrt(p.avar(1.0)) == pytest.approx(math.sqrt(4.26e-8 + 8.59e-5 / 3 + 1.27e-6 / 3), rel=0.01)

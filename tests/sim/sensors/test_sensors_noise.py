@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from uavgnc.core.vo_model import AxisErrorModel
 from uavgnc.sim.sensors.imu import ImuNoise, ImuParams
 from uavgnc.sim.sensors.noise import (
     GaussMarkov,
     RandomWalk,
-    VoErrorModel,
-    VoErrorParams,
+    VoErrorProcess,
     avar_gauss_markov,
     avar_sampled_gauss_markov,
     avar_sampled_random_walk,
@@ -24,22 +24,22 @@ from uavgnc.sim.sensors.noise import (
 
 @pytest.mark.parametrize("dt", [1 / 200, 1 / 30, 0.5, 30.0])
 def test_vo_closed_form_discretisation_equals_van_loan(dt):
-    p = VoErrorParams()
-    A, G, _, Q, _ = p.state_space()
+    p = AxisErrorModel()
+    A, G, _, Q, _ = p.continuous()
     Ad, Qd, Rd = p.discrete(dt)
     Ad_vl, Qd_vl = van_loan(A, G @ Q @ G.T, dt)
     np.testing.assert_allclose(Ad, Ad_vl, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(Qd, Qd_vl, rtol=1e-9, atol=1e-18)
-    assert Rd == pytest.approx(p.arw_n2_m2s / dt)
+    assert Rd == pytest.approx(p.n2 / dt)
 
 
 def test_state_space_is_eq_3_45_to_3_47():
-    A, G, C, Q, R = VoErrorParams().state_space()
+    A, G, C, Q, R = AxisErrorModel().continuous()
     np.testing.assert_array_equal(A, [[-1 / 25.06, 0.0], [0.0, 0.0]])
     np.testing.assert_array_equal(G, np.eye(2))
     np.testing.assert_array_equal(C, [[1.0, 1.0]])
-    np.testing.assert_array_equal(Q, np.diag([1.27e-6, 8.59e-5]))
-    assert R == 4.26e-8
+    np.testing.assert_allclose(Q, np.diag([1.27e-6, 8.59e-5]), rtol=1e-12)  # K, N are stored: K², N² to rounding
+    assert R == pytest.approx(4.26e-8, rel=1e-12)
 
 
 def test_gauss_markov_is_stationary_with_variance_q_t_over_2():
@@ -68,9 +68,9 @@ def test_sampled_avar_tends_to_the_continuous_model():
 
 
 def test_step_and_sample_path_give_the_same_numbers():
-    p = VoErrorParams()
+    p = [AxisErrorModel(), AxisErrorModel(t_b_s=5.0), AxisErrorModel(k_m_per_sqrt_s=0.02)]  # axes differ
     a, b = np.random.default_rng(11), np.random.default_rng(11)
-    m1, m2 = VoErrorModel(p, a), VoErrorModel(p, b)
+    m1, m2 = VoErrorProcess(p, a), VoErrorProcess(p, b)
     stepped = np.array([m1.step(1 / 30, a) for _ in range(500)])
     np.testing.assert_allclose(m2.sample_path(500, 1 / 30, b), stepped, rtol=1e-10, atol=1e-15)
     np.testing.assert_allclose(m1.var_b, m2.var_b, rtol=1e-10)
@@ -87,16 +87,16 @@ def test_step_and_sample_path_give_the_same_numbers():
 
 
 def test_vo_model_covariance_matches_the_empirical_spread():
-    p, rng = VoErrorParams(), np.random.default_rng(2)
-    model = VoErrorModel(p, rng, n_axes=4000)
+    p, rng = AxisErrorModel(), np.random.default_rng(2)
+    model = VoErrorProcess([p] * 4000, rng)
     errors = model.sample_path(300, 1 / 30, rng)  # 10 s
     assert np.var(errors[-1]) == pytest.approx(model.last_output_var[0], rel=0.07)
-    expected = 0.5 * p.gm_q_b_m2_s * p.gm_t_b_s + p.rrw_k2_m2_s * 10.0 + p.arw_n2_m2s * 30
+    expected = 0.5 * p.q_b_m2_per_s * p.t_b_s + p.k2 * 10.0 + p.n2 * 30
     assert model.last_output_var[0] == pytest.approx(expected, rel=1e-3)
 
 
 def test_bad_parameters_name_the_field():
-    with pytest.raises(ValueError, match="gm_t_b_s"):
-        VoErrorParams(gm_t_b_s=0.0)
-    with pytest.raises(ValueError, match="rrw_k2_m2_s"):
-        VoErrorParams(rrw_k2_m2_s=-1.0)
+    with pytest.raises(ValueError, match="t_b_s"):
+        AxisErrorModel(t_b_s=0.0)
+    with pytest.raises(ValueError, match="k_m_per_sqrt_s"):
+        AxisErrorModel(k_m_per_sqrt_s=-1.0)

@@ -12,12 +12,10 @@ from sensor_helpers import make_engine, run_until
 
 from uavgnc.core.messages import Odometry
 from uavgnc.core.rotations import euler_to_quat, quat_to_rotmat, yaw_of_quat
-from uavgnc.sim.sensors.noise import VoErrorParams
+from uavgnc.core.vo_model import RRW_ALTITUDE_GAIN, RRW_SPEED_GAIN, ConditionScaling, VoErrorModel, YawDriftModel
 from uavgnc.sim.sensors.suite import SensorConfig, SensorSuite, SensorTopics
 from uavgnc.sim.sensors.vo import (
     LDC_BLACK_WALL,
-    RRW_ALTITUDE_GAIN,
-    RRW_SPEED_GAIN,
     BoxZone,
     VisualOdometry,
     VoParams,
@@ -26,13 +24,15 @@ from uavgnc.sim.sensors.vo import (
 
 Q_EAST = np.array([1.0, 0.0, 0.0, 0.0])
 
+STEADY = VoErrorModel(conditions=ConditionScaling(enabled=False))  # K independent of speed and altitude
+
 
 def _truth(t_us, p, q=Q_EAST, v_b=(0.0, 0.0, 0.0)):
     return Odometry(t_us, p, q, v_b, [0.0, 0.0, 0.0])
 
 
 def test_vo_degrades_then_drops_near_the_black_wall_and_recovers():
-    vo = VisualOdometry(VoParams(zones=(LDC_BLACK_WALL,), condition_effects=False), np.random.default_rng(1))
+    vo = VisualOdometry(VoParams(zones=(LDC_BLACK_WALL,), error=STEADY), np.random.default_rng(1))
     path = [(-6.0, 0.0), (-6.0, -3.0), (-6.0, -4.5), (-6.0, -4.5), (-6.0, 0.0), (4.0, -4.5)]
     out, factors = [], []
     for k, (x, y) in enumerate(path):
@@ -59,7 +59,7 @@ def test_box_zone_and_facing_wall():
 
 
 def test_yaw_drift_is_a_few_degrees_after_ten_minutes():
-    params = VoParams(rate_hz=2.0, condition_effects=False)  # the drift model does not depend on the rate
+    params = VoParams(rate_hz=2.0, error=STEADY)  # the drift model does not depend on the rate
     finals = []
     for seed in range(10):
         vo = VisualOdometry(params, np.random.default_rng(seed))
@@ -82,20 +82,20 @@ def test_rrw_grows_with_speed_and_altitude_as_table_3_2():
     assert rrw_condition_factor(p, 0.6, 2.0) == pytest.approx(1 + RRW_SPEED_GAIN + RRW_ALTITUDE_GAIN)
     assert rrw_condition_factor(p, 0.4, 1.5) == pytest.approx(1 + RRW_SPEED_GAIN / 2 + RRW_ALTITUDE_GAIN / 2)
     assert rrw_condition_factor(p, 3.0, 5.0) == rrw_condition_factor(p, 0.6, 2.0)  # clamped above
-    assert rrw_condition_factor(VoParams(condition_effects=False), 0.6, 2.0) == 1.0
+    assert rrw_condition_factor(VoParams(error=STEADY), 0.6, 2.0) == 1.0
     # the reported covariance follows: flying fast at 2 m, the RRW part grows ×(4.05)²
     slow = VisualOdometry(VoParams(attitude_noise_rad=0.0), np.random.default_rng(0))
     fast = VisualOdometry(VoParams(attitude_noise_rad=0.0), np.random.default_rng(0))
     for k in range(1, 301):
         a = slow.measure(_truth(100_000 * k, [0.0, 0.0, 1.0]))
         b = fast.measure(_truth(100_000 * k, [0.0, 0.0, 2.0], v_b=(0.6, 0.0, 0.0)))
-    k2 = VoErrorParams().rrw_k2_m2_s
+    k2 = 8.59e-5  # §3.5.3
     assert a.pose_covariance[0, 0] == pytest.approx(k2 * 29.9, rel=0.02)
     assert b.pose_covariance[0, 0] == pytest.approx(k2 * 29.9 * (1 + RRW_SPEED_GAIN + RRW_ALTITUDE_GAIN) ** 2, rel=0.02)
 
 
 def test_odom_frame_and_map_to_odom_transform():
-    params = VoParams(yaw_drift_rate_sigma_rad_s=0.05, condition_effects=False)  # exaggerated drift
+    params = VoParams(error=replace(STEADY, yaw=YawDriftModel(rate_sigma_rad_s=0.05)))  # exaggerated drift
     vo = VisualOdometry(params, np.random.default_rng(3))
     start = np.array([-9.0, -3.0, 0.2])
     for k in range(1, 200):

@@ -18,7 +18,7 @@ from uavgnc.sim.sensors.imu import (
     isa_pressure,
     specific_force,
 )
-from uavgnc.sim.sensors.noise import GaussMarkov, RandomWalk, VoErrorModel, VoErrorParams
+from uavgnc.sim.sensors.noise import GaussMarkov, RandomWalk, VoErrorProcess
 from uavgnc.sim.sensors.rangefinder import (
     EVO_60M,
     Rangefinder,
@@ -54,8 +54,7 @@ __all__ = [
     "SensorSuite",
     "SensorTopics",
     "VisualOdometry",
-    "VoErrorModel",
-    "VoErrorParams",
+    "VoErrorProcess",
     "VoParams",
     "WallZone",
     "flow_rate",

@@ -10,28 +10,30 @@ Continuous models (one scalar per axis, driven by white noise of PSD ``q``):
   ``z ← e^{−T_s/T_B} z + w``, ``var(w) = Q_B T_B/2 (1 − e^{−2T_s/T_B})`` (eq. 3.26–3.27 in closed form),
   stationary variance ``Q_B T_B/2``.
 
-``VoErrorModel`` is the VO position-error model of eq. 3.45–3.47 (GM + RRW states, ARW on the output),
-per axis, stepped exactly. ``van_loan`` evaluates eq. 3.26–3.27 for any (A, G Q Gᵀ) and is used to check the
-closed forms. Each process has an online ``step`` and a vectorised ``sample_path``; with the same generator
-state both give the same numbers (the normals are drawn in the same order).
+``VoErrorProcess`` steps the VO position-error model of eq. 3.45–3.47 (GM + RRW states, ARW on the output;
+its parameters are ``core.vo_model``'s), per axis, exactly. ``van_loan`` evaluates eq. 3.26–3.27 for any
+(A, G Q Gᵀ) and is used to check the closed forms. Each process has an online ``step`` and a vectorised
+``sample_path``; with the same generator state both give the same numbers (the normals are drawn in the same
+order).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavgnc.core.noise_models import avar_gauss_markov, avar_random_walk, avar_white, gauss_markov_discrete, van_loan
-from uavgnc.core.params import check_non_negative, check_positive, unit
+from uavgnc.core.params import check_positive
+from uavgnc.core.vo_model import AxisErrorModel
 
 Array = NDArray[np.float64]
 
-__all__ = ["GaussMarkov", "RandomWalk", "VoErrorModel", "VoErrorParams", "avar_gauss_markov", "avar_random_walk",
+__all__ = ["GaussMarkov", "RandomWalk", "VoErrorProcess", "avar_gauss_markov", "avar_random_walk",
            "avar_sampled_gauss_markov", "avar_sampled_random_walk", "avar_white", "gauss_markov_discrete",
-           "random_walk_sigma", "van_loan", "white_noise_sigma"]
+           "random_walk_sigma", "van_loan", "vo_avar_sampled", "white_noise_sigma"]
 
 
 # --- discretisation (gauss_markov_discrete, van_loan: uavgnc.core.noise_models) --------------------------
@@ -122,81 +124,61 @@ class GaussMarkov:
         return path
 
 
-# --- VO error model (eq. 3.45–3.47) -------------------------------------------------------------------
-@dataclass(frozen=True)
-class VoErrorParams:
-    """Per-axis VO position-error model of eq. 3.45–3.47 (thesis §3.5.3, run 9, x axis; used for all axes).
-
-    From the AVAR model eq. 3.33, ``σ²(τ) = N²/τ + K²τ/3 + GM(τ)``: ``N`` is the white noise on the output
-    (ARW, eq. 3.46's ω_N, R = N²), ``K`` the rate random walk (state z_K, eq. 3.9), ``Q_B``/``T_B`` the
-    Gauss–Markov state z_B (eq. 3.15).
-    """
-
-    rrw_k2_m2_s: float = unit("m^2/s", 8.59e-5, "K², RRW driving PSD (§3.5.3)")
-    arw_n2_m2s: float = unit("m^2 s", 4.26e-8, "N², white output noise PSD (§3.5.3)")
-    gm_q_b_m2_s: float = unit("m^2/s", 1.27e-6, "Q_B, GM driving PSD (§3.5.3)")
-    gm_t_b_s: float = unit("s", 25.06, "T_B, GM correlation time (§3.5.3)")
-
-    def __post_init__(self) -> None:
-        check_non_negative("VoErrorParams", rrw_k2_m2_s=self.rrw_k2_m2_s, arw_n2_m2s=self.arw_n2_m2s,
-                           gm_q_b_m2_s=self.gm_q_b_m2_s)
-        check_positive("VoErrorParams", gm_t_b_s=self.gm_t_b_s)
-
-    def avar(self, tau: ArrayLike) -> Array:
-        """Model AVAR eq. 3.33 [m²]."""
-        return (avar_white(tau, math.sqrt(self.arw_n2_m2s)) + avar_random_walk(tau, math.sqrt(self.rrw_k2_m2_s))
-                + avar_gauss_markov(tau, self.gm_q_b_m2_s, self.gm_t_b_s))
-
-    def avar_sampled(self, m: ArrayLike, tau0: float) -> Array:
-        """Exact AVAR of the model sampled every ``tau0`` [s], clusters of ``m`` samples [m²]."""
-        m = np.asarray(m)
-        return (avar_white(m * tau0, math.sqrt(self.arw_n2_m2s))
-                + avar_sampled_random_walk(m, math.sqrt(self.rrw_k2_m2_s), tau0)
-                + avar_sampled_gauss_markov(m, self.gm_q_b_m2_s, self.gm_t_b_s, tau0))
-
-    def state_space(self) -> tuple[Array, Array, Array, Array, float]:
-        """``(A, G, C, Q, R)`` of eq. 3.45–3.47: state (z_B, z_K), output z = C x + ω_N, R = N²."""
-        A = np.array([[-1.0 / self.gm_t_b_s, 0.0], [0.0, 0.0]])
-        return A, np.eye(2), np.array([[1.0, 1.0]]), np.diag([self.gm_q_b_m2_s, self.rrw_k2_m2_s]), self.arw_n2_m2s
-
-    def discrete(self, dt: float) -> tuple[Array, Array, float]:
-        """``(A_d, Q_d, R_d)`` over ``dt`` [s] in closed form (eq. 3.26–3.28; A and Q are diagonal)."""
-        phi, var_b = gauss_markov_discrete(self.gm_q_b_m2_s, self.gm_t_b_s, dt)
-        return np.diag([phi, 1.0]), np.diag([var_b, self.rrw_k2_m2_s * dt]), self.arw_n2_m2s / dt
+# --- VO error model (eq. 3.45–3.47; its parameters: core.vo_model) ---------------------------------------
+def vo_avar_sampled(axis: AxisErrorModel, m: ArrayLike, tau0: float) -> Array:
+    """Exact AVAR of one axis of the model sampled every ``tau0`` [s], clusters of ``m`` samples [m²]."""
+    m = np.asarray(m)
+    return (avar_white(m * tau0, axis.n_m_sqrt_s) + avar_sampled_random_walk(m, axis.k_m_per_sqrt_s, tau0)
+            + avar_sampled_gauss_markov(m, axis.q_b_m2_per_s, axis.t_b_s, tau0))
 
 
-class VoErrorModel:
-    """The eq. 3.45–3.47 error of ``n_axes`` independent axes, stepped exactly, with its covariance.
+class VoErrorProcess:
+    """The eq. 3.45–3.47 error of independent axes (``core.vo_model.AxisErrorModel`` each), stepped exactly,
+    with its covariance.
 
     ``step(dt, rng, scale_n, scale_k, scale_b)`` multiplies the densities N, K and √Q_B by the given factors
     (speed/altitude effects, degradation zones). Each step draws ``(3, n_axes)`` normals ordered (GM, RRW,
     white). The initial GM state is drawn from its stationary law, the RRW state starts at 0.
     """
 
-    def __init__(self, params: VoErrorParams, rng: np.random.Generator, n_axes: int = 3) -> None:
-        self.params = params
-        self.n_axes = n_axes
-        self.var_b = np.full(n_axes, 0.5 * params.gm_q_b_m2_s * params.gm_t_b_s)  # P of z_B
-        self.var_k = np.zeros(n_axes)  # P of z_K
-        self.z_b = np.sqrt(self.var_b) * rng.standard_normal(n_axes)
-        self.z_k = np.zeros(n_axes)
-        self.last_output_var = np.zeros(n_axes)
+    def __init__(self, axes: Sequence[AxisErrorModel], rng: np.random.Generator) -> None:
+        self.axes = tuple(axes)
+        self.n_axes = len(self.axes)
+        self._q_b = [a.q_b_m2_per_s for a in self.axes]
+        self._t_b = [a.t_b_s for a in self.axes]
+        self._k2 = np.array([a.k2 for a in self.axes])
+        self._n2 = np.array([a.n2 for a in self.axes])
+        self.var_b = np.array([0.5 * q * t for q, t in zip(self._q_b, self._t_b, strict=True)])  # P of z_B
+        self.var_k = np.zeros(self.n_axes)  # P of z_K
+        self.z_b = np.sqrt(self.var_b) * rng.standard_normal(self.n_axes)
+        self.z_k = np.zeros(self.n_axes)
+        self.last_output_var = np.zeros(self.n_axes)
+        self._dt = math.nan
+        self._phi = self._var_w = np.zeros(self.n_axes)
+
+    def _gm(self, dt: float) -> tuple[Array, Array]:
+        """``(φ, var_w)`` per axis for a step of ``dt`` (cached: the VO steps at a constant rate)."""
+        if dt != self._dt:
+            pairs = [gauss_markov_discrete(q, t, dt) for q, t in zip(self._q_b, self._t_b, strict=True)]
+            self._phi = np.array([p[0] for p in pairs])
+            self._var_w = np.array([p[1] for p in pairs])
+            self._dt = dt
+        return self._phi, self._var_w
 
     def step(self, dt: float, rng: np.random.Generator, scale_n: float = 1.0, scale_k: float = 1.0,
              scale_b: float = 1.0) -> Array:
         """Advance the states by ``dt`` [s] and return the output error z = z_B + z_K + ω_N [m] (eq. 3.46)."""
-        p = self.params
-        phi, var_b = gauss_markov_discrete(p.gm_q_b_m2_s, p.gm_t_b_s, dt)
-        var_b *= scale_b**2
-        var_k = p.rrw_k2_m2_s * dt * scale_k**2
-        var_n = p.arw_n2_m2s / dt * scale_n**2
+        phi, var_b = self._gm(dt)
+        var_b = var_b * scale_b**2
+        var_k = self._k2 * dt * scale_k**2
+        var_n = self._n2 / dt * scale_n**2
         w = rng.standard_normal((3, self.n_axes))
-        self.z_b = phi * self.z_b + math.sqrt(var_b) * w[0]
-        self.z_k = self.z_k + math.sqrt(var_k) * w[1]
+        self.z_b = phi * self.z_b + np.sqrt(var_b) * w[0]
+        self.z_k = self.z_k + np.sqrt(var_k) * w[1]
         self.var_b = phi**2 * self.var_b + var_b
         self.var_k = self.var_k + var_k
         self.last_output_var = self.var_b + self.var_k + var_n
-        return self.z_b + self.z_k + math.sqrt(var_n) * w[2]
+        return self.z_b + self.z_k + np.sqrt(var_n) * w[2]
 
     @property
     def slow_error(self) -> Array:
@@ -205,15 +187,17 @@ class VoErrorModel:
 
     def sample_path(self, n_steps: int, dt: float, rng: np.random.Generator) -> Array:
         """``(n_steps, n_axes)`` outputs of ``n_steps`` unit-scale steps of ``dt`` (same numbers as ``step``)."""
-        p = self.params
-        phi, var_b = gauss_markov_discrete(p.gm_q_b_m2_s, p.gm_t_b_s, dt)
+        phi, var_b = self._gm(dt)
         w = rng.standard_normal((n_steps, 3, self.n_axes))
         from scipy.signal import lfilter  # as in GaussMarkov.sample_path
 
-        zb = lfilter([1.0], [1.0, -phi], math.sqrt(var_b) * w[:, 0], axis=0, zi=(phi * self.z_b)[None, :])[0]
-        zk = self.z_k + np.cumsum(math.sqrt(p.rrw_k2_m2_s * dt) * w[:, 1], axis=0)
+        drive = np.sqrt(var_b) * w[:, 0]
+        zb = np.empty_like(drive)
+        for j in range(self.n_axes):  # one AR(1) filter per axis (its own φ)
+            zb[:, j] = lfilter([1.0], [1.0, -phi[j]], drive[:, j], zi=[phi[j] * self.z_b[j]])[0]
+        zk = self.z_k + np.cumsum(np.sqrt(self._k2 * dt) * w[:, 1], axis=0)
         self.z_b, self.z_k = zb[-1].copy(), zk[-1].copy()
         self.var_b = phi ** (2 * n_steps) * self.var_b + var_b * (1 - phi ** (2 * n_steps)) / (1 - phi**2)
-        self.var_k = self.var_k + p.rrw_k2_m2_s * dt * n_steps
-        self.last_output_var = self.var_b + self.var_k + p.arw_n2_m2s / dt
-        return zb + zk + math.sqrt(p.arw_n2_m2s / dt) * w[:, 2]
+        self.var_k = self.var_k + self._k2 * dt * n_steps
+        self.last_output_var = self.var_b + self.var_k + self._n2 / dt
+        return zb + zk + np.sqrt(self._n2 / dt) * w[:, 2]

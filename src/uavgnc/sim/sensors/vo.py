@@ -1,7 +1,8 @@
 """Visual odometry like the ZED VO of thesis §4.2.2: pose in the drifting ``odom`` frame, body twist, covariance.
 
-Position error per axis: the eq. 3.45–3.47 model (``noise.VoErrorModel``, defaults of §3.5.3: K is the rate
-random walk, N the white output noise, Q_B/T_B the Gauss–Markov state), added in ``odom``.
+Position error per axis: the eq. 3.45–3.47 model (``core.vo_model.VoErrorModel``, stepped by
+``noise.VoErrorProcess``; defaults of §3.5.3: K is the rate random walk, N the white output noise, Q_B/T_B the
+Gauss–Markov state), added in ``odom``. The same model file configures the companion filters.
 
 **Speed and altitude (§3.5.4).** Only the RRW depends significantly on the flight conditions: speed and
 altitude (Table 3.2, p ≤ 0.0005; the ARW altitude effect of Table 3.3 has p = 0.054 and is larger than run 9's
@@ -34,17 +35,11 @@ from numpy.typing import NDArray
 from uavgnc.core.messages import Odometry, TransformStamped
 from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rotations import quat_exp, quat_mul, quat_to_rotmat, rot_z
+from uavgnc.core.vo_model import AxisErrorModel, VoErrorModel
 from uavgnc.sim.arena import BLACK_WALL_SEGMENT_XY
-from uavgnc.sim.sensors.noise import VoErrorModel, VoErrorParams
+from uavgnc.sim.sensors.noise import VoErrorProcess
 
 Array = NDArray[np.float64]
-
-# Table 3.2 sums of squares (1 dof each, 2⁴ design) and the run-9 response √(3 K²) of §3.5.3.
-_SS_ALTITUDE, _SS_SPEED = 0.00137, 0.0037
-_Y_RUN9 = math.sqrt(3 * 8.59e-5)
-RRW_ALTITUDE_GAIN = math.sqrt(_SS_ALTITUDE / 4) / _Y_RUN9  # 1.153: relative K increase from 1 m to 2 m
-RRW_SPEED_GAIN = math.sqrt(_SS_SPEED / 4) / _Y_RUN9  # 1.895: relative K increase from 0.2 to 0.6 m/s
-
 
 class DegradationZone(Protocol):
     """Where VO degrades: ``effect(p_MB, R_MB) -> (noise factor ≥ 1, tracking lost)``."""
@@ -127,14 +122,8 @@ class VoParams:
 
     rate_hz: float = unit("Hz", 30.0, "output rate")
     latency_s: float = unit("s", 0.05, "delivery delay (assumed: ~1.5 frames)")
-    error: VoErrorParams = field(default=VoErrorParams(), metadata={"unit": "", "doc": "position error (§3.5.3)"})
-    condition_effects: bool = unit("", True, "RRW grows with speed and altitude (§3.5.4)")
-    speed_levels_m_s: tuple[float, float] = unit("m/s", (0.2, 0.6), "Table 3.1 speed levels (R = 1 m)")
-    altitude_levels_m: tuple[float, float] = unit("m", (1.0, 2.0), "Table 3.1 altitude levels")
-    rrw_speed_gain: float = unit("", RRW_SPEED_GAIN, "relative K increase low → high speed (Table 3.2)")
-    rrw_altitude_gain: float = unit("", RRW_ALTITUDE_GAIN, "relative K increase low → high altitude (Table 3.2)")
-    yaw_drift_rate_sigma_rad_s: float = unit("rad/s", math.radians(3.0) / 600.0, "std of the per-run yaw rate")
-    yaw_random_walk_rad_sqrt_s: float = unit("rad/sqrt(s)", 1.0e-3, "yaw random-walk density")
+    error: VoErrorModel = field(default=VoErrorModel(), metadata={
+        "unit": "", "doc": "position error (§3.5.3), heading drift (Fig. 4.7) and condition scaling (§3.5.4)"})
     attitude_noise_rad: float = unit("rad", 0.002, "white attitude noise per axis")
     velocity_noise_m_s: float = unit("m/s", 0.02, "white body-velocity noise per axis")
     angular_rate_noise_rad_s: float = unit("rad/s", 0.005, "white body-rate noise per axis")
@@ -144,28 +133,14 @@ class VoParams:
 
     def __post_init__(self) -> None:
         check_positive("VoParams", rate_hz=self.rate_hz)
-        check_non_negative("VoParams", latency_s=self.latency_s, rrw_speed_gain=self.rrw_speed_gain,
-                           rrw_altitude_gain=self.rrw_altitude_gain,
-                           yaw_drift_rate_sigma_rad_s=self.yaw_drift_rate_sigma_rad_s,
-                           yaw_random_walk_rad_sqrt_s=self.yaw_random_walk_rad_sqrt_s,
-                           attitude_noise_rad=self.attitude_noise_rad, velocity_noise_m_s=self.velocity_noise_m_s,
+        check_non_negative("VoParams", latency_s=self.latency_s, attitude_noise_rad=self.attitude_noise_rad,
+                           velocity_noise_m_s=self.velocity_noise_m_s,
                            angular_rate_noise_rad_s=self.angular_rate_noise_rad_s)
-        for name in ("speed_levels_m_s", "altitude_levels_m"):
-            lo, hi = getattr(self, name)
-            if not hi > lo:
-                raise ValueError(f"VoParams.{name} must be (low, high) with high > low, got {(lo, hi)!r}")
-
-
-def _xi(x: float, levels: tuple[float, float]) -> float:
-    return min(max((x - levels[0]) / (levels[1] - levels[0]), 0.0), 1.0)
 
 
 def rrw_condition_factor(params: VoParams, speed_m_s: float, altitude_m: float) -> float:
     """Multiplier of K at a speed [m/s] and altitude [m] (§3.5.4 main effects, module docstring)."""
-    if not params.condition_effects:
-        return 1.0
-    return (1.0 + params.rrw_speed_gain * _xi(speed_m_s, params.speed_levels_m_s)
-            + params.rrw_altitude_gain * _xi(altitude_m, params.altitude_levels_m))
+    return params.error.conditions.k_factor(speed_m_s, altitude_m)
 
 
 def zone_effect(zones: tuple[DegradationZone, ...], p_mb: Array, R_mb: Array) -> tuple[float, bool]:
@@ -193,8 +168,8 @@ class VisualOdometry:
     def __init__(self, params: VoParams, rng: np.random.Generator) -> None:
         self.params = params
         self.rng = rng
-        self.error = VoErrorModel(params.error, rng)
-        self.yaw_rate_bias = params.yaw_drift_rate_sigma_rad_s * float(rng.standard_normal())
+        self.error = VoErrorProcess(params.error.axes, rng)
+        self.yaw_rate_bias = params.error.yaw.rate_sigma_rad_s * float(rng.standard_normal())
         self.yaw_drift_rad = 0.0
         self.origin: _Origin | None = None
         self.last_t_us: int | None = None
@@ -203,8 +178,7 @@ class VisualOdometry:
 
     def yaw_drift_variance(self, elapsed_s: float) -> float:
         """Model variance of ψ_d after ``elapsed_s`` [rad²]."""
-        p = self.params
-        return (p.yaw_drift_rate_sigma_rad_s * elapsed_s) ** 2 + p.yaw_random_walk_rad_sqrt_s**2 * elapsed_s
+        return self.params.error.yaw.variance(elapsed_s)
 
     def measure(self, truth: Odometry) -> Odometry | None:
         """VO output for the true ``base_link`` state ``truth`` (pose in ``map``, twist in the body)."""
@@ -223,8 +197,8 @@ class VisualOdometry:
         factor, lost = zone_effect(p.zones, truth.position, R_mb)
         k_scale = factor * rrw_condition_factor(p, float(np.linalg.norm(v_w)), float(truth.position[2]))
         e = self.error.step(dt, self.rng, scale_n=factor, scale_k=k_scale, scale_b=factor)
-        self.yaw_drift_rad += (self.yaw_rate_bias * dt
-                               + p.yaw_random_walk_rad_sqrt_s * math.sqrt(dt) * float(self.rng.standard_normal()))
+        self.yaw_drift_rad += (self.yaw_rate_bias * dt + p.error.yaw.random_walk_rad_sqrt_s * math.sqrt(dt)
+                               * float(self.rng.standard_normal()))
         w = self.rng.standard_normal((3, 3))
         self.noise_factor, self.tracking = factor, not lost
         if lost:
@@ -251,7 +225,8 @@ class VisualOdometry:
                                 np.array([math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)]))
 
 
-def vo_error_series(params: VoErrorParams, n_steps: int, rate_hz: float, rng: np.random.Generator,
+def vo_error_series(axis: AxisErrorModel, n_steps: int, rate_hz: float, rng: np.random.Generator,
                     n_axes: int = 3) -> Array:
-    """``(n_steps, n_axes)`` position errors of the bare eq. 3.45–3.47 model at ``rate_hz`` (no physics)."""
-    return VoErrorModel(params, rng, n_axes).sample_path(n_steps, 1.0 / rate_hz, rng)
+    """``(n_steps, n_axes)`` position errors of the bare eq. 3.45–3.47 model of ``axis`` on every one of
+    ``n_axes`` axes at ``rate_hz`` (no physics)."""
+    return VoErrorProcess([axis] * n_axes, rng).sample_path(n_steps, 1.0 / rate_hz, rng)
