@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -372,6 +372,22 @@ def hybrid_metrics(run: HybridRun, result: RunResult) -> dict[str, float | int]:
     return out
 
 
+def position_nees_mean(estimates: Sequence[tuple[int, np.ndarray, np.ndarray]], t_s: np.ndarray,
+                       truth_m: np.ndarray, from_s: float) -> float:
+    """Mean 3-dof NEES eᵀ P⁻¹ e of the map-frame position estimates ``(t_us, p, P)`` from ``from_s`` on, e
+    against the truth interpolated at their times (3 is consistent; a χ²₃ mean). NaN without estimates."""
+    rows = [(t_us * 1e-6, p, P) for t_us, p, P in estimates
+            if t_us * 1e-6 >= from_s and np.all(np.isfinite(p)) and np.all(np.isfinite(P))]
+    if not rows or len(t_s) < 2:
+        return math.nan
+    ts = np.array([r[0] for r in rows])
+    true = np.column_stack([np.interp(ts, t_s, truth_m[:, k]) for k in range(3)])
+    err = np.array([r[1] for r in rows]) - true
+    cov = np.array([r[2] for r in rows])
+    nees = np.einsum("ni,ni->n", err, np.linalg.solve(cov, err[:, :, None])[:, :, 0])
+    return float(np.mean(nees))
+
+
 def _rms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(e**2))) if e.size else math.nan
 
@@ -404,6 +420,7 @@ def _pose_metrics(run: LocalizationRun, result: RunResult, settle_s: float = 5.0
         "loc_rmse_horizontal_m": _rms(np.linalg.norm(err[:, :2], axis=1)),
         "loc_rmse_vertical_m": _rms(err[:, 2]),
         "loc_max_horizontal_m": float(np.max(np.linalg.norm(err[:, :2], axis=1))) if err.size else math.nan,
+        "loc_nees_mean": position_nees_mean(run.flight.estimates, t, truth, t0),
     }
     if run.vo and len(t):
         vt = np.array([m.t_us for m in run.vo]) * 1e-6

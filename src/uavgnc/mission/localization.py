@@ -257,6 +257,10 @@ def _transform(edge: TransformStamped) -> Transform:
     return Transform(np.asarray(edge.translation, float), np.asarray(edge.rotation, float))
 
 
+ESTIMATE_LOG_PERIOD_US = 100_000
+"""How often ``MapFrameFlight.estimates`` keeps the map-frame estimate and its covariance (10 Hz)."""
+
+
 class MapFrameFlight:
     """A map-frame companion program flown on ``odom``-frame EKF2 estimates, corrected by a ``DriftSource``.
 
@@ -283,6 +287,8 @@ class MapFrameFlight:
         self._buffer: list[tuple[int, int, str, object]] = []  # heap of (t_us, arrival, topic, message)
         self._arrivals = itertools.count()
         self.unmatched = 0  # measurements with no estimate of their time (before the first, or too old)
+        # (t_us, map position [m], its 3 x 3 covariance [m²]) every ESTIMATE_LOG_PERIOD_US: the referee's NEES
+        self.estimates: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
         self.not_for_filter = 0  # readings the filter does not use (e.g. markers of the ground robots)
 
     @property
@@ -306,6 +312,8 @@ class MapFrameFlight:
             map_odom = dataclasses.replace(odom, position=T_MO.apply(odom.position),
                                            orientation=quat_mul(T_MO.rotation, odom.orientation), frame_id="map",
                                            pose_covariance=cov)
+            if not self.estimates or inputs.t_us - self.estimates[-1][0] >= ESTIMATE_LOG_PERIOD_US:
+                self.estimates.append((inputs.t_us, np.array(map_odom.position, float), cov[:3, :3].copy()))
         out = self.inner.step(dataclasses.replace(inputs, odometry=map_odom, messages=inner_messages))
         sp = out.setpoint
         if sp is not None:
