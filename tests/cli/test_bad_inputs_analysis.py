@@ -89,6 +89,7 @@ def _files() -> dict[str, bytes | str]:
         "y_nan.txt": "1\n2\nnan\n3\n", "y_inf.txt": "1\n2\n-inf\n3\n", "y_words.txt": "1\n2\nabc\n",
         "y_two.txt": "1 2\n3 4\n5 6\n", "y_huge.txt": "1\n1e300\n-1e300\n2\n", "y_short.txt": "1\n2\n",
         "y_comments.txt": "# only a comment\n\n",
+        "y_long.txt": "0.5\n-0.5\n" * 100_001,
         # vo-model
         "est.txt": "\n".join(est) + "\n", "gt.txt": "\n".join(gt) + "\n",
         "est_nan.txt": "\n".join([*est[:2], est[2].replace(est[2].split()[1], "nan", 1), *est[3:]]) + "\n",
@@ -257,6 +258,7 @@ CASES = [
     (["allan", "y.txt", "--taus", "1,nan"], "--taus"), (["allan", "y.txt", "--taus", ""], "--taus"),
     (["allan", "y.txt", "--taus", ",,"], "--taus"), (["allan", "y.txt", "--taus", "1e300"], "--taus"),
     (["allan", "y.txt", "--taus", "0.3"], "τ = 0.3 s"),
+    (["allan", "y_long.txt", "--taus", "all"], "--taus all"),
     # vo-model: trajectories
     (["vo-model", "est_nan.txt", "gt.txt"], "est_nan.txt:3"), (["vo-model", "est_inf.txt", "gt.txt"], "est_inf.txt:3"),
     (["vo-model", "est_zeroq.txt", "gt.txt"], "est_zeroq.txt:5"),

@@ -20,6 +20,8 @@ from uavgnc.cli.errors import InputError
 MIN_RATE_HZ, MAX_RATE_HZ = 1e-9, 1e9
 #: The largest magnitude of an Allan sample or a DoE response (their sums of squares stay finite).
 MAX_SAMPLE = 1e100
+#: The most samples ``allan --taus all`` takes (every cluster size: O(n²); 1 000 000 samples took 1m45 s).
+MAX_ALL_SAMPLES = 200_000
 #: The most samples ``vo-model`` resamples the error series to (the ML fit is O(n) per evaluation: about 30 s
 #: for 200 000 samples, so a bit over a minute at this limit) [samples].
 MAX_RESAMPLED = 500_000
@@ -90,6 +92,9 @@ def read_samples(path: Path) -> np.ndarray:
 
 def parse_taus(text: str, n: int, rate: float) -> str | np.ndarray:
     """``octave``, ``decade``, ``all`` or a comma-separated list of τ [s], each ≥ τ0 and within the series."""
+    if text == "all" and n > MAX_ALL_SAMPLES:
+        raise InputError(f"--taus all on {n:,} samples computes every cluster size up to n/3, O(n²) work: at most "
+                         f"{MAX_ALL_SAMPLES:,} samples (use octave, decade or a list)")
     if text in ("octave", "decade", "all"):
         return text
     try:
