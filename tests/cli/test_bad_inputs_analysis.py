@@ -120,6 +120,8 @@ def _files() -> dict[str, bytes | str]:
         "doe_huge.csv": _table("run,alt,speed,yaw,y", [(*r[:4], (-1) ** i * 1e+308) for i, r in enumerate(doe)]),
         "doe_ragged.csv": _table("run,alt,speed,yaw,y", [(*r, 1) if i == 3 else r for i, r in enumerate(doe)]),
         "doe_dup.csv": _table("run,alt,alt,yaw,y", doe), "doe_header.csv": "run,alt,speed,yaw,y\n",
+        "doe_wide.csv": _table(",".join(f"f{j}" for j in range(25)) + ",y",
+                               [(*((i >> (j % 5)) & 1 for j in range(25)), i * 0.1) for i in range(32)]),
         "doe_nofactor.csv": _table("run,alt,speed,yaw,y", [(r[0], "", *r[2:]) if i == 2 else r
                                                            for i, r in enumerate(doe)]),
         "doe_confounded.csv": _table("run,alt,speed,y", [(r[0], r[1], (0.2, 0.6)[r[1] - 1], r[4]) for r in doe]),
@@ -309,6 +311,7 @@ CASES = [
                                                            "doe_header.csv"),
     (["doe", "doe_nofactor.csv", "--response", "y"], "doe_nofactor.csv:4"),
     (["doe", "doe_confounded.csv", "--response", "y"], "'speed'"),
+    (["doe", "doe_wide.csv", "--response", "y"], "25 factors"),
     (["doe", "doe.csv", "--response", "nope"], "--response"), (["doe", "doe.csv", "--response", "yaw"], "'yaw'"),
     (["doe", "doe.csv"], "--response"),
     (["doe", "doe.csv", "--response", "y", "--factors", ""], "--factors"),

@@ -20,6 +20,8 @@ from uavgnc.cli.errors import InputError
 MIN_RATE_HZ, MAX_RATE_HZ = 1e-9, 1e9
 #: The largest magnitude of an Allan sample or a DoE response (their sums of squares stay finite).
 MAX_SAMPLE = 1e100
+#: The most factors ``doe`` analyses.
+MAX_FACTORS = 20
 #: The most samples ``allan --taus all`` takes (every cluster size: O(n²); 1 000 000 samples took 1m45 s).
 MAX_ALL_SAMPLES = 200_000
 #: The most samples ``vo-model`` resamples the error series to (the ML fit is O(n) per evaluation: about 30 s
@@ -186,6 +188,9 @@ def check_design(path: Path, data: Any, lines: list[int], response: str, factors
         names = [c for c in cols if c not in (response, "run")]
         if not names:
             raise InputError(f"{where!r} has no factor columns besides the response {response!r}")
+    if len(names) > MAX_FACTORS:
+        raise InputError(f"{len(names)} factors ({', '.join(names[:5])}, ...): at most {MAX_FACTORS} (a 2^k design of "
+                         f"more is {2 ** MAX_FACTORS:,}+ runs, and the two-factor checks and ANOVA grow as k²)")
     for n in names:
         empty = np.flatnonzero(data[n].astype(str).str.strip().eq("").to_numpy())
         if empty.size:
