@@ -18,7 +18,6 @@ from uavgnc.harness.localization_run import (
 )
 from uavgnc.io.arena_yaml import load_arena
 from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
-from uavgnc.nav.marker_localization import MarkerLocalizerParams
 
 
 @pytest.fixture(autouse=True)
@@ -75,15 +74,14 @@ def test_ten_minute_ldc2021_flight_with_the_black_wall_keeps_the_localization_an
 
 
 def test_a_vo_drifting_three_times_faster_is_corrected_with_the_heading_drift_in_the_filter():
-    """Stress: the ZED's drift ×3 (random walk and heading, seed 1) on the pad tour, the filter's PSDs ×9. With
-    the thesis' translation-only state (Assumption 1) the heading error turned the legs between pads into
-    0.7 m of cross-track error and ROG-2 hit box b3 at 149 s. With ψ_MO estimated, these 240 s end without
-    contact at 11.3 cm RMSE while the VO is 2.9 m off (a 10-minute flight: 10.9 cm against 3.7 m, no contact)."""
+    """Stress: the ZED's drift ×3 (random walk and heading, seed 1) on the pad tour; the filter is told (its
+    drift PSDs come from the scaled model, ``drift_psds``: ×9). With the thesis' translation-only state
+    (Assumption 1) the heading error turned the legs between pads into 0.7 m of cross-track error and ROG-2 hit
+    box b3 at 149 s. With ψ_MO estimated, these 240 s end without contact within 15 cm RMSE while the VO is
+    metres off."""
     scale = 3.0
-    lp = MarkerLocalizerParams(drift_psd_xy=1e-3 * scale**2, drift_psd_z=1e-3 * scale**2, estimate_yaw=True,
-                               drift_psd_yaw=1e-5 * scale**2)
     run = build_marker_localization_run(load_arena("ldc2021"), LocalizationRunParams(
-        duration_s=240.0, seed=1, vo_drift_scale=scale, localizer=lp))
+        duration_s=240.0, seed=1, vo_drift_scale=scale))
     result = run.run()
     m = localization_metrics(run, result)
     assert not result.crashed

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from uavgnc.core.detections import TextReading
 from uavgnc.core.rng import component_rng
 from uavgnc.core.transforms import Transform
+from uavgnc.core.vo_model import VoErrorModel
 from uavgnc.harness.ground_station_link import PTZ_FRAMES_TOPIC, SIGHTINGS_TOPIC, GroundStationNode, ptz_briefing
 from uavgnc.harness.ldc2021_referee import Ldc2021Observer, ScoreSheet, pads_from_arena
 from uavgnc.harness.ldc2021_round import Ldc2021Round, RoundRules, draw_round, round_arena
@@ -65,6 +66,8 @@ class Ldc2021RunParams:
     takeoff_pad: str | None = None
     reward: str | None = None
     collaborative_ids: tuple[int, int] | None = None
+    vo_model: VoErrorModel = field(default_factory=VoErrorModel)  # the ZED's and the marker KF's (core.vo_model)
+    vo_drift_scale: float = 1.0  # × the model's drift (the filter is told)
 
     def __post_init__(self) -> None:
         if self.perception not in ("fast", "rendered"):
@@ -144,7 +147,8 @@ def build_ldc2021_round(arena: ArenaSpec, seed: int, params: Ldc2021RunParams | 
     briefing = briefing_for(world, rnd, p.vehicle, BATTERY_TOPIC)
     mission = Ldc2021Mission(briefing, p.mission)
     lp = LocalizationRunParams(vehicle=p.vehicle, duration_s=p.duration_s, seed=seed, perception=p.perception,
-                               rendered_cameras=p.rendered_cameras)
+                               rendered_cameras=p.rendered_cameras, vo_model=p.vo_model,
+                               vo_drift_scale=p.vo_drift_scale)
     run = build_marker_localization_run(world, lp, mission=mission)
     loop = run.loop
     station_b = ptz_briefing(loop.sim)

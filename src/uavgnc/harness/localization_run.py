@@ -33,6 +33,7 @@ from uavgnc.core.params import check_non_negative, check_positive, unit
 from uavgnc.core.rng import component_rng
 from uavgnc.core.rotations import rotmat_to_quat
 from uavgnc.core.transforms import Transform
+from uavgnc.core.vo_model import VoErrorModel
 from uavgnc.guidance.view_planning import ViewCamera, ViewPlan
 from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams, RunResult
@@ -60,6 +61,11 @@ from uavgnc.sim.vehicles import vehicle_spec
 MAPPING_NET_CLEARANCE_M = 0.6
 """A mapping flight keeps this far from the nets (the tour's 0.45 m plus the localization's worst error of the
 10-minute flight, 0.25 m, rounded down: views of faces 1.5 m from a net need the middle of the passage)."""
+
+DRIFT_HORIZON_S = 10.0
+"""Time [s] over which the filters' random-walk drift matches the VO model's drift increment: about the longest a
+tour flies without a marker or a scan fix (a leg of 2-4 m at 0.5 m/s, a dwell). For the position the choice
+hardly matters (K² dominates: 7.7e-4 m²/s at 10 s, 7.8e-4 at 3 s); the heading's grows with it (σ_b² h)."""
 
 MAPPING_DWELL_S = 1.5
 """Hover at each view or pad of a mapping flight: three ZED clouds at 2 Hz once position and yaw are reached."""
@@ -99,14 +105,11 @@ class HybridFlightParams:
     clearance_min_m: float = unit("m", 0.65, "obstacle inflation at least this (AMCL's error, see above)")
     dwell_s: float = unit("s", MAPPING_DWELL_S, "hover at each view or pad")
     scan_half_band_m: float = unit("m", 0.3, "the scan keeps map heights within ± this of the flight altitude")
-    drift_psd_xy: float = unit("m²/s", 2e-2, "Algorithm 4's b_x, b_y random-walk PSD at VO drift ×1 (× scale²)")
-    height_drift_psd: float = unit("m²/s", 1e-3, "the altimeter-bias KF's VO height PSD at VO drift ×1 (× scale²)")
 
     def __post_init__(self) -> None:
         check_non_negative("HybridFlightParams", net_clearance_m=self.net_clearance_m,
                            clearance_min_m=self.clearance_min_m, dwell_s=self.dwell_s)
-        check_positive("HybridFlightParams", scan_half_band_m=self.scan_half_band_m,
-                       drift_psd_xy=self.drift_psd_xy, height_drift_psd=self.height_drift_psd)
+        check_positive("HybridFlightParams", scan_half_band_m=self.scan_half_band_m)
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,11 @@ class LocalizationRunParams:
     tour: TourParams = field(default_factory=TourParams)
     localizer: MarkerLocalizerParams = field(default_factory=lambda: MarkerLocalizerParams(estimate_yaw=True))
     black_wall: bool | None = unit("", None, "the VO zone of the south-net black wall; None: the arena's")
-    vo_drift_scale: float = unit("", 1.0, "×K and × yaw drift of the ZED model (Fig. 4.21: deliberately high)")
+    vo_model: VoErrorModel = field(default_factory=VoErrorModel, metadata={
+        "unit": "", "doc": "the ZED's error model (core.vo_model): the simulated sensor's and the filters' alike"})
+    vo_drift_scale: float = unit("", 1.0, "× the model's drift (K, √Q_B, yaw; Fig. 4.21: deliberately high); the "
+                                 "filters are told")
+    drift_horizon_s: float = unit("s", DRIFT_HORIZON_S, "the filters' VO drift is a random walk matched over this")
     mapping: bool = unit("", False, "build the OctoMap from geometric ZED clouds at the localized pose (and fly "
                          "the views)")
     detectors: tuple[str, ...] | None = unit("", None, "fast-mode detectors; None: those of the localization")
@@ -135,9 +142,14 @@ class LocalizationRunParams:
     mapping_views: MappingViewParams = field(default_factory=MappingViewParams)
     hybrid: HybridFlightParams = field(default_factory=HybridFlightParams)
 
+    @property
+    def effective_vo_model(self) -> VoErrorModel:
+        """The model the ZED flies with and the filters are told: ``vo_model`` scaled by ``vo_drift_scale``."""
+        return self.vo_model if self.vo_drift_scale == 1.0 else self.vo_model.scaled(drift=self.vo_drift_scale)
+
     def __post_init__(self) -> None:
         check_positive("LocalizationRunParams", duration_s=self.duration_s,
-                       point_cloud_rate_hz=self.point_cloud_rate_hz)
+                       point_cloud_rate_hz=self.point_cloud_rate_hz, drift_horizon_s=self.drift_horizon_s)
         if self.estimator not in ESTIMATORS:
             raise ValueError(f"LocalizationRunParams.estimator: unknown estimator {self.estimator!r}; choose one "
                              f"of {', '.join(ESTIMATORS)}")
@@ -218,7 +230,7 @@ def _ekf2_loop(arena: ArenaSpec, p: LocalizationRunParams, companion: Companion,
     sensing = SensingParams(cameras=False, point_cloud_rate_hz=rate, geometric_depth=clouds,
                             black_wall=p.black_wall, detectors=p.detectors if p.detectors is not None else detectors,
                             perception=p.perception, rendered_cameras=p.rendered_cameras,
-                            vo_drift_scale=p.vo_drift_scale)
+                            vo_model=p.effective_vo_model)
     return ClosedLoop(arena, vehicle_spec(p.vehicle), companion, LoopParams(duration_s=p.duration_s),
                       sensing=sensing, seed=p.seed, estimator=p.estimator, ekf2_height_source=p.ekf2_height_source,
                       vo_via_companion=vo_via_companion)
@@ -239,6 +251,22 @@ def _view_tour(kmap: KnownMap, p: LocalizationRunParams, tour_params: TourParams
     return tour, views
 
 
+def drift_psds(p: LocalizationRunParams) -> tuple[float, float, float, float]:
+    """The filters' VO drift process noise from the model (issue 15): per axis the random-walk PSD whose variance
+    over ``drift_horizon_s`` equals the model's drift increment at the tour's cruise speed and altitude
+    (``AxisErrorModel.matched_random_walk_psd``, K scaled by §3.5.4), and the heading's; (x, y, z [m²/s],
+    yaw [rad²/s])."""
+    model = p.effective_vo_model
+    x, y, z = model.drift_psd(p.drift_horizon_s, p.tour.v_max_m_s, p.tour.altitude_m)
+    return x, y, z, model.yaw.matched_random_walk_psd(p.drift_horizon_s)
+
+
+def model_drift_localizer(p: LocalizationRunParams) -> MarkerLocalizerParams:
+    """``p.localizer`` with its drift PSDs from the VO model (``drift_psds``)."""
+    x, y, z, yaw = drift_psds(p)
+    return dataclasses.replace(p.localizer, drift_psd_xy=max(x, y), drift_psd_z=z, drift_psd_yaw=yaw)
+
+
 def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParams | None = None,
                                   mission: Companion | None = None) -> LocalizationRun:
     """The LDC 2021 localization flight of ``arena`` (any arena with known ArUco pads): the pad tour, or
@@ -254,7 +282,7 @@ def build_marker_localization_run(arena: ArenaSpec, params: LocalizationRunParam
         mapping = _tour_params(p, _black_wall(p, arena), net_clearance_m=p.mapping_views.net_clearance_m,
                                dwell_s=p.mapping_views.dwell_s)
         tour, views = _view_tour(kmap, p, mapping, ViewTourParams())
-    localizer = MarkerLocalizer(p.localizer, kmap.marker_array(), camera_extrinsics(p.vehicle),
+    localizer = MarkerLocalizer(model_drift_localizer(p), kmap.marker_array(), camera_extrinsics(p.vehicle),
                                 kmap.corner_boxes(), initial_bias=resting_origin(arena, p.vehicle),
                                 altimeter_mount_m=altimeter_mount(p.vehicle))
     marker_topics = [SensorRig.detections_topic(c.name, "markers") for c in vehicle_cameras(p.vehicle)]
@@ -344,7 +372,7 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
                                         camera_extrinsics(p.vehicle), component_rng(p.seed, "amcl"),
                                         initial_bias=start[:2])
     marker_topics = [SensorRig.detections_topic(c.name, "markers") for c in vehicle_cameras(p.vehicle)]
-    height = AltimeterBiasFilter(AltimeterBiasParams(drift_psd=p.hybrid.height_drift_psd * p.vo_drift_scale**2),
+    height = AltimeterBiasFilter(AltimeterBiasParams(drift_psd=drift_psds(p)[2]),
                                  initial_bias=float(start[2]), altimeter_mount_m=altimeter_mount(p.vehicle))
     flight = MapFrameFlight(mission or tour, HybridSource(hybrid, marker_topics, SensorRig.POINTS_TOPIC),
                             mapping=_mapping(p))
@@ -354,10 +382,10 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
 
 
 def default_hybrid_params(p: LocalizationRunParams) -> HybridLocalizerParams:
-    """Algorithm 4's parameters derived from the flight: the drift PSD scaled with the VO's drift, the scan's
-    height band around the tour altitude (``HybridFlightParams``)."""
+    """Algorithm 4's parameters derived from the flight: the drift PSD from the VO model (``drift_psds``), the
+    scan's height band around the tour altitude (``HybridFlightParams``)."""
     alt, h = p.tour.altitude_m, p.hybrid
-    return HybridLocalizerParams(drift_psd_xy=h.drift_psd_xy * p.vo_drift_scale**2,
+    return HybridLocalizerParams(drift_psd_xy=max(drift_psds(p)[:2]),
                                  scan=ScanParams(z_band_m=(alt - h.scan_half_band_m, alt + h.scan_half_band_m)))
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 from uavgnc.core.airframe import airframe_names
 from uavgnc.core.params import check_positive, unit
+from uavgnc.core.vo_model import VoErrorModel
 from uavgnc.harness.estimation import ESTIMATORS, HEIGHT_SOURCES
 from uavgnc.harness.ldc2021_referee import contest_score
 from uavgnc.harness.ldc2021_round import RoundRules
@@ -70,7 +71,10 @@ class SensorsChoice:
     rendered_cameras: tuple[str, ...] | None = unit("", None, "rendered perception: the cameras rendered (None: "
                                                     "all; the others stay fast)")
     detectors: tuple[str, ...] | None = unit("", None, "detectors; None: those the localization needs")
-    vo_drift_scale: float = unit("", 1.0, "× the VO drift (Fig. 4.21 stress)")
+    vo_model: VoErrorModel | None = field(default=None, metadata={"unit": "", "doc": (
+        "the ZED's error model (a vo_model.yaml from uavgnc vo-model; None: §3.5.3), the simulated sensor's and "
+        "the filters' alike")})
+    vo_drift_scale: float = unit("", 1.0, "× the VO model's drift (Fig. 4.21 stress; the filters are told)")
     black_wall: bool | None = unit("", None, "the black wall's VO zone (§4.3.7); None: the arena's")
     point_cloud_rate_hz: float = unit("Hz", 2.0, "ZED clouds of a mapping flight")
 
@@ -233,6 +237,7 @@ def localization_run_params(s: Scenario) -> LocalizationRunParams:
     return LocalizationRunParams(
         vehicle=s.vehicle, duration_s=flight.duration_s, seed=s.seeds.base, tour=flight.tour,
         black_wall=s.sensors.black_wall, vo_drift_scale=s.sensors.vo_drift_scale, mapping=flight.mapping,
+        vo_model=s.sensors.vo_model or VoErrorModel(),
         detectors=s.sensors.detectors, perception=s.sensors.perception,
         rendered_cameras=s.sensors.rendered_cameras, point_cloud_rate_hz=s.sensors.point_cloud_rate_hz,
         estimator=s.estimator.name, ekf2_height_source=s.estimator.height_source,
@@ -272,7 +277,8 @@ def ldc2021_run_params(s: Scenario) -> Ldc2021RunParams:
     return Ldc2021RunParams(vehicle=s.vehicle, duration_s=r.duration_s, perception=s.sensors.perception,
                             rendered_cameras=s.sensors.rendered_cameras,
                             mission=r.mission, rules=r.rules, takeoff_pad=r.takeoff_pad, reward=r.reward,
-                            collaborative_ids=r.collaborative_ids)
+                            collaborative_ids=r.collaborative_ids, vo_model=s.sensors.vo_model or VoErrorModel(),
+                            vo_drift_scale=s.sensors.vo_drift_scale)
 
 
 def round_seeds(s: Scenario) -> tuple[int, ...]:

@@ -25,7 +25,7 @@ import dataclasses
 import heapq
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import mujoco
@@ -142,7 +142,8 @@ class SensingParams:
     rendered_cameras: tuple[str, ...] | None = unit("", None, "rendered mode: the cameras rendered and detected "
                                                     "on (None: all; the others stay fast)")
     geometric_depth: bool = unit("", False, "ZED point clouds by ray casting (sim.ray_depth), not rendering")
-    vo_model: VoErrorModel | None = unit("", None, "the ZED's error model (core.vo_model; None: the §3.5.3 one)")
+    vo_model: VoErrorModel | None = field(default=None, metadata={
+        "unit": "", "doc": "the ZED's error model (core.vo_model; None: the §3.5.3 one)"})
     vo_drift_scale: float = unit("", 1.0, "VO drift ×: the model's K, √Q_B and yaw drift (Fig. 4.21 stress)")
 
     @property

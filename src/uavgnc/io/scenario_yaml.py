@@ -39,6 +39,7 @@ from typing import Any
 
 import yaml
 
+from uavgnc.core.vo_model import VoErrorModel
 from uavgnc.harness.scenario_run import (
     PROGRAMS,
     REFEREES,
@@ -52,6 +53,7 @@ from uavgnc.harness.scenario_run import (
 )
 from uavgnc.io.arena_yaml import ArenaFileError, _check_keys, _mapping, load_arena
 from uavgnc.io.named_files import builtin_names, looks_like_path, read_named
+from uavgnc.io.vo_model_yaml import VoModelFileError, load_vo_model, parse_vo_model, vo_model_dict
 from uavgnc.sim.spec_checks import SpecError
 
 __all__ = ["Scenario", "ScenarioFileError", "dump_scenario", "list_scenarios", "load_scenario",
@@ -164,6 +166,24 @@ def _resolve_arena(source: str, arena: Any, relative_to: Path | None) -> str:
     return arena
 
 
+def _vo_model(source: str, value: Any, relative_to: Path | None) -> VoErrorModel | None:
+    """``sensors.vo_model``: a ``vo_model.yaml`` path (relative to the scenario file) or the model inline."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        path = Path(value)
+        if relative_to is not None and not path.is_absolute():
+            path = relative_to / path
+        try:
+            return load_vo_model(path)
+        except VoModelFileError as e:
+            raise ScenarioFileError(f"{source}: sensors.vo_model: {e}") from None
+    try:
+        return parse_vo_model(value, f"{source}: sensors.vo_model")
+    except VoModelFileError as e:
+        raise ScenarioFileError(str(e)) from None
+
+
 def parse_scenario(data: Any, source: str = "<scenario>", relative_to: Path | None = None) -> Scenario:
     """Build a ``Scenario`` from an already loaded mapping; ``relative_to``: where relative arena paths start."""
     data = _mapping(source, "the file", data, ScenarioFileError)
@@ -178,7 +198,11 @@ def parse_scenario(data: Any, source: str = "<scenario>", relative_to: Path | No
     kwargs["arena"] = _resolve_arena(source, data["arena"], relative_to)
     for key, cls in _SECTIONS.items():
         if key in data:
-            kwargs[key] = _override(source, key, cls(), _mapping(source, key, data[key], ScenarioFileError))
+            section = dict(_mapping(source, key, data[key], ScenarioFileError))
+            vo_model = _vo_model(source, section.pop("vo_model", None), relative_to) if key == "sensors" else None
+            kwargs[key] = _override(source, key, cls(), section)
+            if vo_model is not None:
+                kwargs[key] = dataclasses.replace(kwargs[key], vo_model=vo_model)
     mission = _mapping(source, "mission", data.get("mission", {}), ScenarioFileError)
     program = mission.get("program", MissionChoice().program)
     if program not in PROGRAMS:
@@ -237,6 +261,8 @@ def dump_scenario(s: Scenario) -> str:
     for key, cls in (("sensors", SensorsChoice), ("estimator", EstimatorChoice)):
         if diff := _diff(getattr(s, key), cls()):
             out[key] = diff
+    if s.sensors.vo_model is not None:  # inline, in the vo_model.yaml layout
+        out["sensors"]["vo_model"] = vo_model_dict(s.sensors.vo_model)
     loc: dict[str, Any] = {"method": s.localization.method}
     if s.localization.params is not None:
         loc.update(_diff(s.localization.params, default_localization_params(

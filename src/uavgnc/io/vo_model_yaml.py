@@ -116,18 +116,22 @@ def load_vo_model(path: str | os.PathLike[str]) -> VoErrorModel:
     return parse_vo_model(data, str(p))
 
 
-def vo_model_text(model: VoErrorModel) -> str:
-    """The YAML text of ``model`` (what :func:`load_vo_model` reads back to an equal model)."""
+def vo_model_dict(model: VoErrorModel) -> dict[str, Any]:
+    """The mapping of a model file (what :func:`parse_vo_model` reads back to an equal model)."""
     axes = {name: {k: float(getattr(a, k)) for k in _AXIS_KEYS} for name, a in zip("xyz", model.axes, strict=True)}
     c = model.conditions
     conditions = {k: (list(getattr(c, k)) if isinstance(getattr(c, k), tuple) else getattr(c, k))
                   for k in _CONDITION_KEYS}
+    yaw = {k: float(getattr(model.yaw, k)) for k in _YAW_KEYS}
+    return {"source": model.source, "axes": axes, "yaw": yaw, "conditions": conditions}
+
+
+def vo_model_text(model: VoErrorModel) -> str:
+    """The YAML text of ``model`` (what :func:`load_vo_model` reads back to an equal model)."""
     header = ("# VO position-error model, thesis eq. 3.45-3.47 per axis: N [m sqrt(s)] white output noise,\n"
               "# K [m/sqrt(s)] random walk, Q_B [m^2/s] and T_B [s] Gauss-Markov; K grows with speed and altitude\n"
               "# as `conditions` says (Table 3.2). Use it with `uavgnc sim ... --vo-model FILE`.\n")
-    yaw = {k: float(getattr(model.yaw, k)) for k in _YAW_KEYS}
-    return header + yaml.safe_dump({"source": model.source, "axes": axes, "yaw": yaw, "conditions": conditions},
-                                   sort_keys=False, default_flow_style=None, width=120)
+    return header + yaml.safe_dump(vo_model_dict(model), sort_keys=False, default_flow_style=None, width=120)
 
 
 def write_vo_model(model: VoErrorModel, path: str | os.PathLike[str]) -> Path:

@@ -10,7 +10,8 @@ sensors: {perception: fast}
 estimator: {name: ekf2, height_source: ev}
 localization:
   method: hybrid            # nav.hybrid_localization.HybridLocalizerParams fields (amcl, scan nested) may follow;
-                            # left out: drift PSD and scan band derived from mission.hybrid and the tour altitude
+                            # left out: the drift PSDs come from the VO model (sensors.vo_model, default the
+                            # thesis' 3.5.3 one), the scan band from mission.hybrid and the tour altitude
 mission:
   program: localization
   duration_s: 600
@@ -21,7 +22,5 @@ mission:
     clearance_min_m: 0.65    # ~4 sigma of AMCL's error where the ZED2i sees one flat wall
     dwell_s: 1.5
     scan_half_band_m: 0.3    # the scan keeps map heights within ± this of the tour altitude
-    drift_psd_xy: 0.02       # Algorithm 4's b_x, b_y random walk [m²/s] at VO drift ×1
-    height_drift_psd: 0.001  # the altimeter-bias KF's VO height random walk [m²/s]
 referee: localization
 seeds: {base: 0}
