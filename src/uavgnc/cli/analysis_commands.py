@@ -131,13 +131,16 @@ def _allan(file: Path, rate: float, taus: str, as_json: bool) -> None:
 
 # --- vo-model -----------------------------------------------------------------------------------------
 def _load_pair(est: Path, gt: Path, fmt: str, align: str, times: Path | None, max_diff: float, drop: bool):
-    from uavgnc.analysis.trajectory import default_times_file, error_series, read_trajectory
+    from uavgnc.analysis.trajectory import TrajectoryError, default_times_file, error_series, read_trajectory
 
     if fmt == "kitti" and times is None and default_times_file(est) is None:
         times = default_times_file(gt)  # KITTI: the estimate shares the ground truth's time stamps
     e = read_trajectory(est, fmt, times, drop_duplicates=drop)
     g = read_trajectory(gt, fmt, times if times is not None else default_times_file(gt), drop_duplicates=drop)
-    return error_series(e, g, align=align, max_diff_s=max_diff)
+    try:
+        return error_series(e, g, align=align, max_diff_s=max_diff)
+    except TrajectoryError as exc:
+        raise InputError(f"{est} against {gt}: {exc}") from None
 
 
 def _axis_model(err: np.ndarray, rate: float, method: str) -> dict[str, Any]:
