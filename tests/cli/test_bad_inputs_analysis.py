@@ -268,7 +268,7 @@ CASES = [
     (["vo-model", "est_trunc.txt", "gt.txt"], "est_trunc.txt:51"),
     (["vo-model", "est_text.txt", "gt.txt"], "est_text.txt:8"),
     (["vo-model", "est_late.txt", "gt.txt"], "do not overlap"),
-    (["vo-model", "est_unsorted.txt", "gt.txt"], "not sorted"),
+    (["vo-model", "est_unsorted.txt", "gt.txt"], "sorted (0.600000 s after 0.666667 s at line 11)"),
     (["vo-model", "gt.txt", "gt.txt"], "constant"),
     (["vo-model", "k_scaled.txt", "k_gt.txt", "--format", "kitti", "--times", "k_times.txt"], "k_scaled.txt:1"),
     (["vo-model", "k_est.txt", "k_gt.txt", "--format", "kitti", "--times", "k_short_times.txt"],

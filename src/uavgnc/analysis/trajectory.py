@@ -33,22 +33,28 @@ class TrajectoryError(ValueError):
     """A trajectory that cannot be used (unreadable, unsorted, no overlap, ...)."""
 
 
-def check_timestamps(t: ArrayLike, name: str) -> None:
-    """Raise ``TrajectoryError`` unless time stamps are finite and strictly increasing."""
+def check_timestamps(t: ArrayLike, name: str, lines: list[int] | None = None) -> None:
+    """Raise ``TrajectoryError`` unless time stamps are finite and strictly increasing; ``lines``: the file line
+    of each pose, to name the line (else the pose index)."""
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise TrajectoryError(f"{name} has {t.size} poses: need at least 2")
     if not np.all(np.isfinite(t)):
         raise TrajectoryError(f"{name} has non-finite time stamps")
+    line_of = lines if lines is not None and len(lines) == t.size else None
+
+    def at(i: int) -> str:
+        return f"line {line_of[i]}" if line_of is not None else f"pose {i}"
+
     d = np.diff(t)
     if np.any(d == 0):
         i = int(np.argmax(d == 0))
-        raise TrajectoryError(f"{name} has duplicate time stamps ({t[i]:.6f} s at poses {i} and {i + 1}); "
+        raise TrajectoryError(f"{name} has duplicate time stamps ({t[i]:.6f} s at {at(i)} and {at(i + 1)}); "
                               "--drop-duplicates keeps the first of each")
     if np.any(d < 0):
         i = int(np.argmax(d < 0))
-        raise TrajectoryError(f"{name} time stamps are not sorted ({t[i + 1]:.6f} s after {t[i]:.6f} s at pose "
-                              f"{i + 1})")
+        raise TrajectoryError(f"{name} time stamps are not sorted ({t[i + 1]:.6f} s after {t[i]:.6f} s at "
+                              f"{at(i + 1)})")
 
 
 #: The largest coordinate a pose may have [m] (beyond any map; squares of larger values lose all precision).
@@ -138,8 +144,9 @@ def _check_poses(path: Path, lines: list[int], xyz: Array, quat: Array | None = 
                                   f"(|RᵀR − I| = {err[i]:.3g})")
 
 
-def _validate(path: Path, fmt: str) -> None:
-    """Check a TUM, KITTI or EuRoC file line by line before evo reads it (evo names neither line nor value)."""
+def _validate(path: Path, fmt: str) -> list[int] | None:
+    """Check a TUM, KITTI or EuRoC file line by line before evo reads it (evo names neither line nor value);
+    the file line of each pose (None for KITTI, whose time stamps are in another file)."""
     text = _text(path, f"{fmt} trajectory")
     if fmt == "tum":
         lines, m = _rows(path, text, None, 8, 8, "t x y z qx qy qz qw")
@@ -151,6 +158,7 @@ def _validate(path: Path, fmt: str) -> None:
     elif fmt == "euroc":
         lines, m = _rows(path, text, ",", 8, 10_000, "timestamp [ns], p_x p_y p_z, q_w q_x q_y q_z, ...")
         _check_poses(path, lines, m[:, 1:4], quat=m[:, 4:8])
+    return lines if fmt in ("tum", "euroc") else None
 
 
 def _read_csv(path: Path) -> PoseTrajectory3D:
@@ -172,7 +180,7 @@ def _read_csv(path: Path) -> PoseTrajectory3D:
     _check_poses(path, lines, xyz, quat=quat)
     if quat is None:
         quat = np.tile([1.0, 0.0, 0.0, 0.0], (xyz.shape[0], 1))
-    check_timestamps(m[:, tkey], str(path))
+    check_timestamps(m[:, tkey], str(path), lines)
     return PoseTrajectory3D(positions_xyz=xyz, orientations_quat_wxyz=quat, timestamps=m[:, tkey].copy())
 
 
@@ -222,7 +230,7 @@ def read_trajectory(path: str | Path, fmt: str = "tum", times: str | Path | None
         except OSError as exc:
             reason = "no such file" if isinstance(exc, FileNotFoundError) else (exc.strerror or str(exc))
         raise TrajectoryError(f"cannot read trajectory {str(path)!r}: {reason}")
-    _validate(path, fmt)
+    lines = _validate(path, fmt)
     try:
         if fmt == "tum":
             traj = file_interface.read_tum_trajectory_file(path)
@@ -246,7 +254,7 @@ def read_trajectory(path: str | Path, fmt: str = "tum", times: str | Path | None
         raise TrajectoryError(f"cannot read {fmt} trajectory {str(path)!r}: {exc}") from None
     if drop_duplicates and np.all(np.diff(traj.timestamps) >= 0):
         traj = drop_duplicate_stamps(traj)
-    check_timestamps(traj.timestamps, str(path))
+    check_timestamps(traj.timestamps, str(path), lines)
     return traj
 
 
