@@ -78,7 +78,7 @@ def _read_lines(path: str | Path) -> list[str]:
     except OSError as exc:
         raise MapFormatError(path, None, f"cannot read: {exc.strerror or exc}") from None
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise MapFormatError(path, data[: exc.start].count(b"\n") + 1,
                              f"not a text file (byte 0x{data[exc.start]:02x} is not UTF-8)") from None

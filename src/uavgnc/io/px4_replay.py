@@ -90,7 +90,7 @@ def _text_of(path: Path, what: str, expected: str) -> str:
     if data.startswith(ULOG_MAGIC):
         raise ReplayFormatError(f"{path.name} is a PX4 ULog flight log (.ulg), not a {what} CSV: {expected}")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise ReplayFormatError(f"{path.name}:{line}: not a text {what} CSV (byte 0x{data[exc.start]:02x} is not "
