@@ -21,6 +21,11 @@ BAD_FILES = {
     "letters.csv": b"1,2,3\na,b,c\n",
     "short.csv": b"1,2\n",
     "inf.csv": b"1,2,inf\n",
+    "vo_no_z.yaml": b"axes:\n  x: {n_m_sqrt_s: 2e-4, k_m_per_sqrt_s: 9e-3, q_b_m2_per_s: 1e-6, t_b_s: 25}\n"
+                    b"  y: {n_m_sqrt_s: 2e-4, k_m_per_sqrt_s: 9e-3, q_b_m2_per_s: 1e-6, t_b_s: 25}\n",
+    "vo_neg_tb.yaml": b"axes:\n" + b"".join(b"  %s: {n_m_sqrt_s: 2e-4, k_m_per_sqrt_s: 9e-3, q_b_m2_per_s: 1e-6, "
+                                            b"t_b_s: -1}\n" % a for a in (b"x", b"y", b"z")),
+    "vo_unknown.yaml": b"axes: {}\ndrift: 3\n",
 }
 
 
@@ -113,6 +118,14 @@ def test_bad_arena_fields_are_named(app, work, name):
     (["sim", "trajectory", "--waypoints", "-8.8,-0.8,1;-7,-0.8,1", "--speed", "nan"], "--speed"),
     (["sim", "trajectory", "--waypoints", "-8.8,-0.8,1;-7,-0.8,1", "--tilt-max", "90"], "--tilt-max"),
     (["sim", "trajectory", "--waypoints", "-8.8,-0.8,1;-7,-0.8,1", "--estimator", "x"], "'x'"),
+    # VO model files (issue 15)
+    (["sim", "hover", "--sensors", "--vo-model", "missing.yaml"], "missing.yaml"),
+    (["sim", "hover", "--sensors", "--vo-model", "binary.yaml"], "binary.yaml"),
+    (["sim", "hover", "--sensors", "--vo-model", "vo_no_z.yaml"], "axes.z is required"),
+    (["sim", "hover", "--sensors", "--vo-model", "vo_neg_tb.yaml"], "t_b_s"),
+    (["sim", "localization", "--vo-model", "vo_unknown.yaml"], "unknown key 'drift'"),
+    (["sim", "hover", "--vo-model", "vo_no_z.yaml"], "--sensors"),
+    (["mission", "ldc2021", "--vo-model", "vo_no_z.yaml"], "axes.z"),
     # mission rounds
     (["mission", "ldc2021", "--rounds", "0"], "--rounds"),
     (["mission", "ldc2021", "--seed", "-1"], "--seed"),

@@ -99,3 +99,11 @@ def test_yaw_drift_variance_and_its_matched_psd():
     assert math.degrees(math.sqrt(yaw.variance(600.0))) == pytest.approx(math.hypot(3.0, 1.4), abs=0.05)
     assert yaw.matched_random_walk_psd(10.0) == pytest.approx((math.radians(3.0) / 600) ** 2 * 10 + 1e-6)
     assert yaw.scaled(3.0).variance(100.0) == pytest.approx(9 * yaw.variance(100.0))
+
+
+def test_exponents_without_a_dot_are_numbers(tmp_path):
+    """PyYAML (YAML 1.1) reads ``2e-4`` as a string; a hand-written model file means the number."""
+    text = "axes:\n" + "".join(f"  {a}: {{n_m_sqrt_s: 2e-4, k_m_per_sqrt_s: 9e-3, q_b_m2_per_s: 1e-6, t_b_s: 25}}\n"
+                               for a in "xyz")
+    (tmp_path / "m.yaml").write_text(text)
+    assert load_vo_model(tmp_path / "m.yaml").z == AxisErrorModel(2e-4, 9e-3, 1e-6, 25.0)

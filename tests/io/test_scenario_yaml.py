@@ -58,3 +58,33 @@ def test_a_bad_field_names_the_file_the_field_and_the_value(tmp_path, text, fiel
         load_scenario(path)
     message = str(err.value)
     assert str(path) in message and field in message and value in message, message
+
+
+def test_a_scenario_flies_a_vo_model_file_or_an_inline_model(tmp_path):
+    """``sensors.vo_model`` (issue 15): a ``vo_model.yaml`` next to the scenario, or the model inline (the dump
+    writes it inline, so a dumped scenario carries its model); the sensor and the filters both get it."""
+    from uavgnc.core.vo_model import AxisErrorModel, VoErrorModel
+    from uavgnc.harness.localization_run import drift_psds
+    from uavgnc.harness.scenario_run import localization_run_params
+    from uavgnc.io.vo_model_yaml import write_vo_model
+
+    axis = AxisErrorModel(k_m_per_sqrt_s=0.02)
+    model = VoErrorModel(axis, axis, axis, source="a fit")
+    (tmp_path / "models").mkdir()
+    write_vo_model(model, tmp_path / "models" / "vo_model.yaml")
+    (tmp_path / "s.yaml").write_text("name: mine\narena: ldc2021\nsensors: {vo_model: models/vo_model.yaml}\n")
+    s = load_scenario(tmp_path / "s.yaml")
+    assert s.sensors.vo_model == model
+    p = localization_run_params(s)
+    assert p.effective_vo_model == model
+    # the filter is told: the matched PSD grows as K² (0.02² against the thesis' 8.59e-5)
+    default = drift_psds(dataclasses.replace(p, vo_model=VoErrorModel()))
+    assert drift_psds(p)[0] / default[0] == pytest.approx(0.02**2 / 8.59e-5, rel=0.01)
+    (tmp_path / "dumped.yaml").write_text(dump_scenario(s))
+    assert load_scenario(tmp_path / "dumped.yaml").sensors.vo_model == model
+    (tmp_path / "bad.yaml").write_text("name: bad\narena: ldc2021\nsensors: {vo_model: {axes: {x: {}}}}\n")
+    with pytest.raises(ScenarioFileError, match="sensors.vo_model: axes.x.n_m_sqrt_s is required"):
+        load_scenario(tmp_path / "bad.yaml")
+    (tmp_path / "gone.yaml").write_text("name: gone\narena: ldc2021\nsensors: {vo_model: nowhere.yaml}\n")
+    with pytest.raises(ScenarioFileError, match="nowhere.yaml: cannot read"):
+        load_scenario(tmp_path / "gone.yaml")

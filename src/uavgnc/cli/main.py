@@ -69,6 +69,8 @@ def sim(
     as_json: Annotated[bool, typer.Option("--json", help="print the metrics as one JSON object")] = False,
     scenario_file: Annotated[str | None, typer.Option("--scenario", help="localization: a scenario NAME|FILE "
                              "whose values the options given here override [default: the arena's]")] = None,
+    vo_model: Annotated[Path | None, typer.Option(help="the VO error model (vo_model.yaml of uavgnc vo-model "
+                        "--out) of the simulated ZED and the filters [default: thesis 3.5.3]")] = None,
 ) -> None:
     """Fly a scripted scenario in the closed loop and write runs/<name>-<UTC>/ (metrics.json, log.mcap).
 
@@ -91,9 +93,9 @@ def sim(
         from uavgnc.cli.sim_trajectory import run_trajectory
 
         refuse_unused(ctx, scenario, used={"waypoints", "vehicle", "arena", "duration", "seed", "out", "sensors",
-                                           "estimator", "as_json", "tilt_max", "speed"})
+                                           "estimator", "as_json", "tilt_max", "speed", "vo_model"})
         metrics, session = run_trajectory(waypoints, vehicle, arena, duration, out, tilt_max, speed, not as_json,
-                                          seed, sensors, estimator)
+                                          seed, sensors, estimator, vo_model)
         report("uavgnc sim trajectory", metrics, as_json)
         if code := exit_code([session]):
             raise typer.Exit(code)
@@ -103,11 +105,11 @@ def sim(
         from uavgnc.cli.sim_localization import run_localization
 
         refuse_unused(ctx, scenario, used={"vehicle", "arena", "duration", "seed", "out", "altitude", "as_json",
-                                           "scenario_file"})
+                                           "scenario_file", "vo_model"})
         given = explicit_options(ctx)
         metrics, session = run_localization(arena, vehicle, duration, seed, out,
                                             altitude if "altitude" in given else None, not as_json, scenario_file,
-                                            given)
+                                            given, vo_model)
         report("uavgnc sim localization", metrics, as_json)
         if code := exit_code([session]):
             raise typer.Exit(code)
@@ -116,10 +118,10 @@ def sim(
     from uavgnc.cli.sim_scripted import run_scripted
 
     refuse_unused(ctx, scenario, used={"vehicle", "arena", "duration", "seed", "out", "sensors",
-                                                          "estimator", "as_json", "altitude"}
+                                                          "estimator", "as_json", "altitude", "vo_model"}
                   | ({"angular_rate"} if scenario in ("circle", "figure8", "yaw-follow") else set()))
     metrics, session = run_scripted(scenario, vehicle, arena, duration, seed, out, altitude, angular_rate, sensors,
-                                    estimator, not as_json)
+                                    estimator, not as_json, vo_model)
     report(f"uavgnc sim {metrics['scenario']}", metrics, as_json)
     if code := exit_code([session]):
         raise typer.Exit(code)

@@ -48,7 +48,8 @@ def _world(built: Ldc2021RoundRun) -> dict[str, Any]:
 
 
 def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_progress: bool,
-              scenario_input: str | None = None) -> tuple[dict[str, Any], RunSession]:
+              scenario_input: str | None = None,
+              extra_inputs: dict[str, tuple[str, str]] | None = None) -> tuple[dict[str, Any], RunSession]:
     """Fly one round, write its run folder; returns its metrics and the round's session."""
     import numpy as np
 
@@ -65,6 +66,7 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
     inputs = {"arena": ("arenas", arena), "vehicle": ("vehicles", params.vehicle)}
     if scenario_input is not None:
         inputs["scenario"] = ("scenarios", scenario_input)
+    inputs.update(extra_inputs or {})
     session = RunSession(out, f"ldc2021-{spec.name}-seed{seed}", seed, inputs)
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
     loop = built.run.loop
@@ -90,8 +92,8 @@ def fly_round(arena: str, seed: int, params: Ldc2021RunParams, out: Path, show_p
     return session.write_metrics(metrics), session
 
 
-def fly_scenario(s: Scenario, out: Path, show_progress: bool,
-                 scenario_input: str | None = None) -> tuple[dict[str, Any], list[RunSession]]:
+def fly_scenario(s: Scenario, out: Path, show_progress: bool, scenario_input: str | None = None,
+                 extra_inputs: dict[str, tuple[str, str]] | None = None) -> tuple[dict[str, Any], list[RunSession]]:
     """Fly the rounds of an ``ldc2021`` scenario (seeds base … base + rounds − 1); returns the summary and the
     rounds' sessions. A round stopped by a signal is the last one flown (the summary says so)."""
     from uavgnc.harness.ldc2021_referee import contest_score
@@ -100,7 +102,7 @@ def fly_scenario(s: Scenario, out: Path, show_progress: bool,
     params = ldc2021_run_params(s)
     results, sessions = [], []
     for seed in round_seeds(s):
-        metrics, session = fly_round(s.arena, seed, params, out, show_progress, scenario_input)
+        metrics, session = fly_round(s.arena, seed, params, out, show_progress, scenario_input, extra_inputs)
         results.append(metrics)
         sessions.append(session)
         if session.stopped_early:
@@ -181,6 +183,8 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object")] = False,
         scenario: Annotated[str | None, typer.Option(help="an ldc2021 scenario NAME|FILE whose values the options "
                                                           "given here override [default: ldc2021]")] = None,
+        vo_model: Annotated[Path | None, typer.Option(help="the VO error model (vo_model.yaml of uavgnc vo-model "
+                            "--out) of the simulated ZED and the marker KF [default: the scenario's]")] = None,
     ) -> None:
         """Fly LDC 2021 rounds: exploration, tracking, reward reading, sequence and vision landings."""
         if rounds < 1:
@@ -203,7 +207,11 @@ def register(app: typer.Typer) -> None:
         explicit = explicit_options(ctx)
         options = {"arena": arena, "rounds": rounds, "seed": seed, "perception": perception, "duration": duration,
                    "takeoff_pad": takeoff_pad, "reward": reward, "collaborative": collab}
-        summary, sessions = fly_scenario(ldc2021_scenario(scenario, explicit, options), out, not as_json, scenario)
+        from uavgnc.cli.vo_model_option import load_vo_model_option, vo_model_input, with_vo_model
+
+        model = load_vo_model_option(vo_model)
+        summary, sessions = fly_scenario(with_vo_model(ldc2021_scenario(scenario, explicit, options), model), out,
+                                         not as_json, scenario, vo_model_input(vo_model))
         results = summary["round_results"]
         total = summary["contest_score"]
         if as_json:

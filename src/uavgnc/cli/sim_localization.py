@@ -25,6 +25,7 @@ from rich.console import Console
 from uavgnc.cli.errors import InputError, message_of
 from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.run_session import RunSession, check_duration, check_seed
+from uavgnc.cli.vo_model_option import load_vo_model_option, vo_model_input, with_vo_model
 from uavgnc.harness.scenario_run import LocalizationFlight, Scenario, build_localization_flight
 from uavgnc.io.arena_yaml import ArenaFileError, builtin_base, load_arena
 from uavgnc.io.scenario_yaml import ScenarioFileError, load_scenario, localization_scenario_for_arena
@@ -84,8 +85,8 @@ def localization_scenario(arena: str, vehicle: str | None, duration_s: float, se
         raise InputError(f"scenario {base.name!r}: {exc}") from None
 
 
-def fly_localization(s: Scenario, out: Path, show_progress: bool = True,
-                     scenario_input: str | None = None) -> tuple[dict[str, object], RunSession]:
+def fly_localization(s: Scenario, out: Path, show_progress: bool = True, scenario_input: str | None = None,
+                     extra_inputs: dict[str, tuple[str, str]] | None = None) -> tuple[dict[str, object], RunSession]:
     """Fly a ``localization`` scenario, write its run folder; returns its metrics and the run's session
     (``scenario_input``: the scenario name or file as given, recorded in the provenance)."""
     try:
@@ -100,6 +101,7 @@ def fly_localization(s: Scenario, out: Path, show_progress: bool = True,
     inputs = {"arena": ("arenas", s.arena), "vehicle": ("vehicles", s.vehicle)}
     if scenario_input is not None:
         inputs["scenario"] = ("scenarios", scenario_input)
+    inputs.update(extra_inputs or {})
     session = RunSession(out, f"localization-{spec.name}", s.seeds.base, inputs)
     # Rejected readings are counted in the metrics; the per-reading warnings would flood the terminal.
     logging.getLogger("uavgnc.nav").setLevel(logging.ERROR)
@@ -120,12 +122,14 @@ def fly_localization(s: Scenario, out: Path, show_progress: bool = True,
 
 def run_localization(arena: str, vehicle: str | None, duration_s: float, seed: int, out: Path,
                      altitude: float | None = None, show_progress: bool = True, scenario: str | None = None,
-                     explicit: frozenset[str] | None = None) -> tuple[dict[str, object], RunSession]:
-    """Fly the localization flight of the command's options (``localization_scenario``); returns its metrics
-    (also written to the run folder) and the session."""
+                     explicit: frozenset[str] | None = None,
+                     vo_model_file: Path | None = None) -> tuple[dict[str, object], RunSession]:
+    """Fly the localization flight of the command's options (``localization_scenario``, with ``--vo-model``);
+    returns its metrics (also written to the run folder) and the session."""
     check_duration(duration_s)
     check_seed(seed)
     if altitude is not None and not (math.isfinite(altitude) and altitude > 0):
         raise InputError(f"--altitude must be a positive number of metres, got {altitude}")
-    s = localization_scenario(arena, vehicle, duration_s, seed, altitude, scenario, explicit)
-    return fly_localization(s, out, show_progress, scenario)
+    model = load_vo_model_option(vo_model_file)
+    s = with_vo_model(localization_scenario(arena, vehicle, duration_s, seed, altitude, scenario, explicit), model)
+    return fly_localization(s, out, show_progress, scenario, vo_model_input(vo_model_file))

@@ -16,6 +16,7 @@ from uavgnc.cli.output import finite_metrics
 from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.cli.vehicle import resolve_vehicle
+from uavgnc.cli.vo_model_option import load_vo_model_option, vo_model_input
 from uavgnc.harness.estimation import ESTIMATORS
 from uavgnc.harness.loop import ClosedLoop, LoopParams
 from uavgnc.harness.metrics import flight_metrics, step_response, yaw_follow_error_deg
@@ -27,7 +28,7 @@ from uavgnc.mission.flights import FlightParams, ScriptedFlight, Shape
 
 def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: float, seed: int, out: Path,
                  altitude_m: float, angular_rate_rad_s: float, sensors: bool, estimator: str,
-                 show_progress: bool) -> tuple[dict[str, object], RunSession]:
+                 show_progress: bool, vo_model_file: Path | None = None) -> tuple[dict[str, object], RunSession]:
     """Fly the scripted ``scenario`` (a ``Shape`` value); returns its metrics (also written to the run folder
     with the log) and the run's session. ``InputError`` naming the option for a bad scenario, vehicle,
     estimator, duration, seed or arena, and for a flight the arena or the vehicle cannot hold (outside the
@@ -42,6 +43,9 @@ def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: flo
     if estimator not in ESTIMATORS:
         raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     sensors = sensors or estimator == "ekf2"
+    if vo_model_file is not None and not sensors:
+        raise InputError("--vo-model needs the simulated sensors: add --sensors or --estimator ekf2")
+    vo_model = load_vo_model_option(vo_model_file)
     check_duration(duration_s)
     check_seed(seed)
     for option, value in (("--altitude", altitude_m), ("--angular-rate", angular_rate_rad_s)):
@@ -57,10 +61,11 @@ def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: flo
 
     flight = ScriptedFlight(shape, flight_params)
     session = RunSession(out, f"{shape.value}-{spec.name}", seed,
-                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name)})
+                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name),
+                          **vo_model_input(vo_model_file)})
     console = Console(stderr=True)
     with session.flying() as run_dir:
-        sensing = SensingParams() if sensors else None  # the black wall's VO zone comes with the arena
+        sensing = SensingParams(vo_model=vo_model) if sensors else None  # the black wall's VO zone: the arena's
         loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s),
                           recorders=(session.record,), sensing=sensing, seed=seed, estimator=estimator)
         session.stop_with(loop.request_stop)

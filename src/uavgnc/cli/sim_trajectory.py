@@ -19,6 +19,7 @@ from uavgnc.cli.output import finite_metrics
 from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.cli.vehicle import resolve_vehicle
+from uavgnc.cli.vo_model_option import load_vo_model_option, vo_model_input
 from uavgnc.fcu.control.position import PositionControlParams
 from uavgnc.guidance.flatness import InputLimits, RigidBody
 from uavgnc.guidance.trajectory import TrapezoidLimits
@@ -69,7 +70,8 @@ def parse_waypoints(text: str) -> np.ndarray:
 
 def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: float, out: Path,
                    tilt_max_deg: float = 15.0, speed_m_s: float = 1.5, show_progress: bool = True, seed: int = 0,
-                   sensors: bool = False, estimator: str = "ground-truth") -> tuple[dict[str, object], RunSession]:
+                   sensors: bool = False, estimator: str = "ground-truth",
+                   vo_model_file: Path | None = None) -> tuple[dict[str, object], RunSession]:
     """Fly the trajectory; returns the metrics (also written to the run folder with the log) and the session.
     ``InputError`` for waypoints outside the arena's free space (walls, floor, ceiling, known boxes, with
     ``request_checks.CLEARANCE_M``), a speed above the vehicle's limit, or a bad option. EKF2 flies on the
@@ -78,6 +80,9 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
     check_seed(seed)
     if estimator not in ESTIMATORS:
         raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
+    if vo_model_file is not None and not (sensors or estimator == "ekf2"):
+        raise InputError("--vo-model needs the simulated sensors: add --sensors or --estimator ekf2")
+    vo_model = load_vo_model_option(vo_model_file)
     w = parse_waypoints(waypoints)
     speed_limit = PositionControlParams().max_speed_xy_m_s
     if not (math.isfinite(tilt_max_deg) and 0 < tilt_max_deg < 60):
@@ -101,10 +106,12 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
     flight = TrajectoryFlight(w, body, TrajectoryFlightParams(
         nominal=TrapezoidLimits(speed_m_s, speed_m_s, speed_m_s), limits=limits, hold_after_s=1.0))
     session = RunSession(out, f"trajectory-{spec.name}", seed,
-                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name)})
+                         {"arena": ("arenas", arena), "vehicle": ("vehicles", vehicle or spec.name),
+                          **vo_model_input(vo_model_file)})
     with session.flying() as run_dir:
         loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s), recorders=(session.record,),
-                          sensing=SensingParams() if sensors or estimator == "ekf2" else None, seed=seed,
+                          sensing=SensingParams(vo_model=vo_model) if sensors or estimator == "ekf2" else None,
+                          seed=seed,
                           estimator=estimator)
         session.stop_with(loop.request_stop)
         result = run_with_progress(loop.run, f"trajectory · {spec.name}", duration_s, Console(stderr=True),

@@ -54,11 +54,21 @@ def _mapping(source: str, where: str, value: Any) -> dict[str, Any]:
     return value
 
 
+def _number(v: Any) -> Any:
+    """YAML 1.1 reads ``2e-4`` (no dot) as text: such a value is the number it spells."""
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
+
+
 def _build(source: str, where: str, cls: type, data: dict[str, Any], required: tuple[str, ...]) -> Any:
     for key in required:
         if key not in data:
             raise VoModelFileError(f"{source}: {where}.{key} is required (missing)")
-    values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items()}
+    values = {k: (tuple(_number(x) for x in v) if isinstance(v, list) else _number(v)) for k, v in data.items()}
     for key, v in values.items():
         if isinstance(v, bool) and key != "enabled":
             raise VoModelFileError(f"{source}: {where}.{key} must be a number, got {v!r}")
