@@ -83,8 +83,8 @@ def test_a_scenario_flies_a_vo_model_file_or_an_inline_model(tmp_path):
     (tmp_path / "dumped.yaml").write_text(dump_scenario(s))
     assert load_scenario(tmp_path / "dumped.yaml").sensors.vo_model == model
     (tmp_path / "bad.yaml").write_text("name: bad\narena: ldc2021\nsensors: {vo_model: {axes: {x: {}}}}\n")
-    with pytest.raises(ScenarioFileError, match="sensors.vo_model: axes.x.n_m_sqrt_s is required"):
+    with pytest.raises(ScenarioFileError, match=r"sensors\.vo_model: axes\.x\.n_m_sqrt_s is required"):
         load_scenario(tmp_path / "bad.yaml")
     (tmp_path / "gone.yaml").write_text("name: gone\narena: ldc2021\nsensors: {vo_model: nowhere.yaml}\n")
-    with pytest.raises(ScenarioFileError, match="nowhere.yaml: cannot read"):
+    with pytest.raises(ScenarioFileError, match=r"nowhere\.yaml: cannot read"):
         load_scenario(tmp_path / "gone.yaml")

@@ -185,9 +185,9 @@ class VoErrorModel:
 
     def scaled(self, drift: float = 1.0, noise: float = 1.0) -> VoErrorModel:
         """Every axis :meth:`AxisErrorModel.scaled` (the stress cases: VO drift × 3, × 0.3)."""
+        source = f"{self.source}, drift x{drift:g}" + (f", noise x{noise:g}" if noise != 1.0 else "")
         return dataclasses.replace(self, x=self.x.scaled(drift, noise), y=self.y.scaled(drift, noise),
-                                   z=self.z.scaled(drift, noise), yaw=self.yaw.scaled(drift), source=f"{self.source}, drift x{drift:g}"
-                                   + (f", noise x{noise:g}" if noise != 1.0 else ""))
+                                   z=self.z.scaled(drift, noise), yaw=self.yaw.scaled(drift), source=source)
 
     def drift_psd(self, horizon_s: float, speed_m_s: float, altitude_m: float) -> tuple[float, float, float]:
         """Per-axis random-walk PSD [m²/s] matched to the drift over ``horizon_s`` at the flight's typical speed

@@ -39,7 +39,7 @@ def test_state_space_is_eq_3_45_to_3_47():
     np.testing.assert_array_equal(G, np.eye(2))
     np.testing.assert_array_equal(C, [[1.0, 1.0]])
     np.testing.assert_allclose(Q, np.diag([1.27e-6, 8.59e-5]), rtol=1e-12)  # K, N are stored: K², N² to rounding
-    assert R == pytest.approx(4.26e-8, rel=1e-12)
+    assert pytest.approx(4.26e-8, rel=1e-12) == R
 
 
 def test_gauss_markov_is_stationary_with_variance_q_t_over_2():
