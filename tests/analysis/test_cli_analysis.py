@@ -84,7 +84,7 @@ def test_vo_model_json_report_and_validation(app, tmp_path):
         assert {"N", "K", "Q_B", "T_B", "R", "fit_cost", "predictor_3sigma_coverage"} <= set(a)
         assert a["method"] == "allan" and a["R"] == pytest.approx(a["N"] ** 2)
         assert 0.99 <= a["predictor_3sigma_coverage"] <= 1.0
-        assert a["N"] == pytest.approx(TRUTH.n, rel=0.1)
+        assert a["N"] == pytest.approx(TRUTH.n_m_sqrt_s, rel=0.1)
     assert set(d["ape"]) >= {"rmse", "mean", "median", "std", "min", "max"} and "validation_ape" in d
     for name in ("adev.png", "psd.png", "predictor.png", "report.html", "model.json"):
         assert (out / name).stat().st_size > 0, name

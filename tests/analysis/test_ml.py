@@ -5,6 +5,7 @@ The test runs 12 seeds (≈ 10 s); ``UAVGNC_FULL_STUDY=1`` runs the 20 seeds of 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -14,18 +15,17 @@ from analysis_helpers import RATE_HZ, TRUTH, simulate
 from uavgnc.analysis.allan import allan_variance
 from uavgnc.analysis.ml import fit_ml, negative_log_likelihood
 from uavgnc.analysis.noise_fit import fit_noise_model
-from uavgnc.analysis.state_space import ErrorModelParams
+from uavgnc.core.vo_model import AxisErrorModel
 
-THETA = np.array([TRUTH.n, TRUTH.k, TRUTH.q_b, TRUTH.t_b])
+THETA = np.array([TRUTH.n_m_sqrt_s, TRUTH.k_m_per_sqrt_s, TRUTH.q_b_m2_per_s, TRUTH.t_b_s])
 
 
 def test_likelihood_is_highest_near_the_truth():
     y = simulate(TRUTH, 20000, RATE_HZ, np.random.default_rng(0))
     nll0 = negative_log_likelihood(y, RATE_HZ, TRUTH)
     for factor in (0.5, 2.0):
-        for field in ("n", "k", "q_b", "t_b"):
-            p = ErrorModelParams(**{**{f: getattr(TRUTH, f) for f in ("n", "k", "q_b", "t_b")},
-                                    field: getattr(TRUTH, field) * factor})
+        for field in ("n_m_sqrt_s", "k_m_per_sqrt_s", "q_b_m2_per_s", "t_b_s"):
+            p = dataclasses.replace(TRUTH, **{field: getattr(TRUTH, field) * factor})
             assert negative_log_likelihood(y, RATE_HZ, p) > nll0, (field, factor)
 
 
@@ -39,7 +39,7 @@ def test_ml_recovers_all_four_parameters_from_1_hour_series():
     for seed in range(100, 100 + n_seeds):
         y = simulate(TRUTH, n, RATE_HZ, np.random.default_rng(seed))
         fit = fit_noise_model(allan_variance(y, RATE_HZ, np.geomspace(1 / RATE_HZ, n / RATE_HZ / 4, 60)))
-        start = ErrorModelParams(n=fit.n, k=fit.k, q_b=fit.q_b, t_b=fit.t_b)
+        start = AxisErrorModel(fit.n, fit.k, fit.q_b, fit.t_b)
         ml = fit_ml(y, RATE_HZ, start)
         assert ml.nll <= negative_log_likelihood(y, RATE_HZ, start) + 1e-6
         e_allan.append(np.abs(fit.theta / THETA - 1))

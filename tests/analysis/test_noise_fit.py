@@ -26,7 +26,7 @@ from uavgnc.core.noise_models import (
     van_loan,
 )
 
-THETA = np.array([TRUTH.n, TRUTH.k, TRUTH.q_b, TRUTH.t_b])
+THETA = np.array([TRUTH.n_m_sqrt_s, TRUTH.k_m_per_sqrt_s, TRUTH.q_b_m2_per_s, TRUTH.t_b_s])
 
 
 def test_noise_term_slopes_and_reading_points():

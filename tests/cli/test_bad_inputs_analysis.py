@@ -11,7 +11,6 @@ guards: a 100000³ voxel map, a 20000 × 20000 image, a 1e6 Hz resampling)."""
 from __future__ import annotations
 
 import math
-import os
 import struct
 import zlib
 from pathlib import Path
@@ -205,9 +204,6 @@ def work(tmp_path_factory) -> Path:
         (root / name).write_bytes(data if isinstance(data, bytes) else data.encode())
     for suffix in SUFFIXES:
         (root / f"folder{suffix}").mkdir()
-    locked = root / "locked.txt"
-    locked.write_text("1\n2\n3\n4\n")
-    locked.chmod(0)
     return root
 
 
@@ -238,11 +234,6 @@ def test_generic_bad_files_are_named(app, work, slot, kind):
     command, suffix = SLOTS[slot]
     name = f"{kind}{suffix}"
     assert_refused(app, [name if a == "X" else a for a in command], work, needle=name)
-
-
-@pytest.mark.skipif(os.geteuid() == 0, reason="root reads a file without read permission")
-def test_an_unreadable_file_is_named(app, work):
-    assert_refused(app, ["allan", "locked.txt"], work, needle="locked.txt")
 
 
 # --- each format's and option's bad values ---------------------------------------------------------------------

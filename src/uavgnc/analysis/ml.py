@@ -1,6 +1,6 @@
 """Maximum-likelihood refinement of the error model of eq. 3.45–3.47 (beyond the thesis).
 
-The exact discrete model (``ErrorModelParams.discrete``) is run through a time-varying Kalman filter; the
+The exact discrete model (``state_space.discrete_model``) is run through a time-varying Kalman filter; the
 Gaussian log-likelihood of the innovations ``e_k`` with variances ``S_k``,
 
     log L(Θ) = −½ Σ_k (log 2π S_k + e_k²/S_k),
@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
-from uavgnc.analysis.state_space import ErrorModelParams
+from uavgnc.analysis.state_space import discrete_model, model_coefficients
+from uavgnc.core.vo_model import AxisErrorModel
 
 Array = NDArray[np.float64]
 
@@ -57,11 +58,11 @@ def _neg_loglik(y: Array, ad: Array, qd: Array, rd: float, p0b: float, p0k: floa
     return nll
 
 
-def negative_log_likelihood(y: ArrayLike, rate_hz: float, params: ErrorModelParams) -> float:
+def negative_log_likelihood(y: ArrayLike, rate_hz: float, params: AxisErrorModel) -> float:
     """−log L of ``y`` sampled at ``rate_hz`` under ``params`` (innovation form)."""
     y = np.ascontiguousarray(y, dtype=float)
-    d = params.discrete(1.0 / rate_hz)
-    p0b = 0.5 * params.q_b * params.t_b
+    d = discrete_model(params, 1.0 / rate_hz)
+    p0b = params.gm_variance
     p0k = 1e4 * max(float(np.var(y)), 1e-30) + 1e4 * d.Rd
     return float(_neg_loglik(y, d.Ad, d.Qd, d.Rd, p0b, p0k))
 
@@ -70,30 +71,30 @@ def negative_log_likelihood(y: ArrayLike, rate_hz: float, params: ErrorModelPara
 class MlFit:
     """ML estimate: ``params``, 1σ ``sigma`` of [N, K, Q_B, T_B], ``nll`` at the optimum, ``start``."""
 
-    params: ErrorModelParams
+    params: AxisErrorModel
     sigma: Array
     nll: float
-    start: ErrorModelParams
+    start: AxisErrorModel
     converged: bool
 
     @property
     def theta(self) -> Array:
         p = self.params
-        return np.array([p.n, p.k, p.q_b, p.t_b])
+        return np.array([p.n_m_sqrt_s, p.k_m_per_sqrt_s, p.q_b_m2_per_s, p.t_b_s])
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {**self.params.to_dict(), "nll": self.nll, "converged": self.converged}
+        out: dict[str, Any] = {**model_coefficients(self.params), "nll": self.nll, "converged": self.converged}
         for name, s in zip(("N", "K", "Q_B", "T_B"), self.sigma, strict=True):
             out[f"sigma_{name}"] = float(s) if math.isfinite(s) else None
         return out
 
 
-def _params(u: Array) -> ErrorModelParams:
+def _params(u: Array) -> AxisErrorModel:
     e = np.exp(u)
-    return ErrorModelParams(n=float(e[0]), k=float(e[1]), q_b=float(e[2]), t_b=float(e[3]))
+    return AxisErrorModel(float(e[0]), float(e[1]), float(e[2]), float(e[3]))
 
 
-def fit_ml(y: ArrayLike, rate_hz: float, start: ErrorModelParams) -> MlFit:
+def fit_ml(y: ArrayLike, rate_hz: float, start: AxisErrorModel) -> MlFit:
     """Maximise the innovation likelihood of ``y`` from ``start`` (e.g. the Allan fit).
 
     Zero coefficients in ``start`` are replaced by 1e-3 of the scale the sample increments give them (the
@@ -106,7 +107,7 @@ def fit_ml(y: ArrayLike, rate_hz: float, start: ErrorModelParams) -> MlFit:
     dt = 1.0 / rate_hz
     sd = max(float(np.std(np.diff(y))), 1e-30)
     floors = [1e-3 * sd * math.sqrt(dt), 1e-3 * sd / math.sqrt(dt), 1e-6 * sd**2 / dt, dt]
-    u0 = np.log(np.maximum([start.n, start.k, start.q_b, start.t_b], floors))
+    u0 = np.log(np.maximum([start.n_m_sqrt_s, start.k_m_per_sqrt_s, start.q_b_m2_per_s, start.t_b_s], floors))
     scale = float(y.size)
 
     def f(u: Array) -> float:

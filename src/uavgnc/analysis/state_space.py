@@ -1,7 +1,8 @@
 """State-space error model (eq. 3.45–3.47), discretisation (3.26–3.28), steady-state Kalman predictor
 (3.29–3.32) and model PSD against a Welch estimate (Fig. 3.4).
 
-Per axis: states (z_B, z_K), ``ż_B = −z_B/T_B + ω_B``, ``ż_K = ω_K``, output ``z = z_B + z_K + ω_N`` with
+The parameters are ``core.vo_model.AxisErrorModel`` (the one model type of the simulator, the filters and the
+fits). Per axis: states (z_B, z_K), ``ż_B = −z_B/T_B + ω_B``, ``ż_K = ω_K``, output ``z = z_B + z_K + ω_N`` with
 ``Q = diag(Q_B, K²)`` and measurement PSD ``R = N²``. Sampled every T_s: ``A_d = e^{A T_s}`` (``scipy.linalg.expm``),
 ``Q_d`` by Van Loan (eq. 3.27), ``R_d = N²/T_s`` (eq. 3.28). The predictor gain comes from the DARE solved by
 ``scipy.linalg.solve_discrete_are``; its one-step innovation ``y_k − ŷ_k`` has variance ``C P Cᵀ + R_d``, which
@@ -21,50 +22,34 @@ from scipy.linalg import expm, solve_discrete_are
 from scipy.signal import welch
 
 from uavgnc.core.noise_models import van_loan
-from uavgnc.core.params import check_non_negative, check_positive, unit
+from uavgnc.core.params import check_positive
+from uavgnc.core.vo_model import AxisErrorModel
 
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class ErrorModelParams:
-    """Noise coefficients of the model of eq. 3.45–3.47 (defaults: thesis §3.5.3, run 9, x axis).
+def discrete_model(p: AxisErrorModel, dt: float) -> DiscreteModel:
+    """The model of one axis (``core.vo_model.AxisErrorModel``) sampled every ``dt`` [s]: A_d by ``expm``
+    (eq. 3.26), Q_d by Van Loan (eq. 3.27), R_d = N²/T_s (eq. 3.28)."""
+    check_positive("discrete_model", dt=dt)
+    A, G, C, Q, R = p.continuous()
+    Ad = expm(A * dt)
+    _, Qd = van_loan(A, G @ Q @ G.T, dt)
+    return DiscreteModel(Ad=Ad, Qd=Qd, C=C, Rd=R / dt, dt=dt)
 
-    ``u`` is the unit of the error (m for VO positions).
-    """
 
-    n: float = unit("u·√s", math.sqrt(4.26e-8), "N: white output noise coefficient, R = N² (ARW, eq. 3.5)")
-    k: float = unit("u/√s", math.sqrt(8.59e-5), "K: rate random walk coefficient, Q_K = K² (eq. 3.8)")
-    q_b: float = unit("u²/s", 1.27e-6, "Q_B: Gauss–Markov driving PSD (eq. 3.15)")
-    t_b: float = unit("s", 25.06, "T_B: Gauss–Markov correlation time (eq. 3.15)")
+def model_psd(p: AxisErrorModel, f: ArrayLike, one_sided: bool = True) -> Array:
+    """Output PSD of one axis at frequencies ``f`` [Hz]: ``Q_B/(T_B⁻² + ω²) + K²/ω² + N²`` (two-sided,
+    eq. 3.18, 3.7); one-sided (as ``scipy.signal.welch`` returns) is twice that [u²/Hz]."""
+    w = 2.0 * math.pi * np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore"):
+        s = p.q_b_m2_per_s / (p.t_b_s**-2 + w**2) + p.k2 / w**2 + p.n2
+    return 2.0 * s if one_sided else s
 
-    def __post_init__(self) -> None:
-        check_non_negative("ErrorModelParams", n=self.n, k=self.k, q_b=self.q_b)
-        check_positive("ErrorModelParams", t_b=self.t_b)
 
-    def continuous(self) -> tuple[Array, Array, Array, Array, float]:
-        """``(A, G, C, Q, R)`` of eq. 3.45–3.47."""
-        A = np.array([[-1.0 / self.t_b, 0.0], [0.0, 0.0]])
-        return A, np.eye(2), np.array([[1.0, 1.0]]), np.diag([self.q_b, self.k**2]), self.n**2
-
-    def discrete(self, dt: float) -> DiscreteModel:
-        """Discretisation over ``dt`` [s]: A_d by ``expm`` (3.26), Q_d by Van Loan (3.27), R_d = N²/T_s (3.28)."""
-        check_positive("ErrorModelParams.discrete", dt=dt)
-        A, G, C, Q, R = self.continuous()
-        Ad = expm(A * dt)
-        _, Qd = van_loan(A, G @ Q @ G.T, dt)
-        return DiscreteModel(Ad=Ad, Qd=Qd, C=C, Rd=R / dt, dt=dt)
-
-    def psd(self, f: ArrayLike, one_sided: bool = True) -> Array:
-        """Output PSD at frequencies ``f`` [Hz]: ``Q_B/(T_B⁻² + ω²) + K²/ω² + N²`` (two-sided, eq. 3.18, 3.7);
-        one-sided (as ``scipy.signal.welch`` returns) is twice that [u²/Hz]."""
-        w = 2.0 * math.pi * np.asarray(f, dtype=float)
-        with np.errstate(divide="ignore"):
-            s = self.q_b / (self.t_b**-2 + w**2) + self.k**2 / w**2 + self.n**2
-        return 2.0 * s if one_sided else s
-
-    def to_dict(self) -> dict[str, float]:
-        return {"N": self.n, "K": self.k, "Q_B": self.q_b, "T_B": self.t_b}
+def model_coefficients(p: AxisErrorModel) -> dict[str, float]:
+    """``{"N", "K", "Q_B", "T_B"}`` of one axis, as the thesis tabulates them (§3.5.3)."""
+    return {"N": p.n_m_sqrt_s, "K": p.k_m_per_sqrt_s, "Q_B": p.q_b_m2_per_s, "T_B": p.t_b_s}
 
 
 @dataclass(frozen=True)
@@ -198,12 +183,12 @@ def rate_ramp_psd(f: ArrayLike, r: float, one_sided: bool = True) -> Array:
 
 
 def psd_comparison(y: ArrayLike, rate_hz: float,
-                   models: dict[str, ErrorModelParams | Callable[[Array], Array]]) -> PsdComparison:
+                   models: dict[str, AxisErrorModel | Callable[[Array], Array]]) -> PsdComparison:
     """One-sided PSD of ``y`` by ``scipy.signal.welch`` with one segment the length of the series (no
-    averaging, Hann window, mean removed), against each model's one-sided PSD (an ``ErrorModelParams`` or a
+    averaging, Hann window, mean removed), against each model's one-sided PSD (an ``AxisErrorModel`` or a
     function of the frequency [Hz], e.g. model 2 with ``rate_ramp_psd`` added)."""
     y = np.asarray(y, dtype=float).reshape(-1)
     f, p = welch(y, fs=rate_hz, nperseg=y.size, detrend="constant")
     f, p = f[1:], p[1:]
-    return PsdComparison(f=f, welch=p, models={name: (m.psd(f) if isinstance(m, ErrorModelParams) else m(f))
+    return PsdComparison(f=f, welch=p, models={name: (model_psd(m, f) if isinstance(m, AxisErrorModel) else m(f))
                                                for name, m in models.items()})

@@ -147,7 +147,7 @@ def _axis_model(err: np.ndarray, rate: float, method: str) -> dict[str, Any]:
     from uavgnc.analysis.allan import allan_variance
     from uavgnc.analysis.ml import fit_ml, negative_log_likelihood
     from uavgnc.analysis.noise_fit import MODEL_1, MODEL_2, fit_noise_model
-    from uavgnc.analysis.state_space import ErrorModelParams
+    from uavgnc.core.vo_model import AxisErrorModel
 
     if err.size < MIN_FIT_SAMPLES:
         raise InputError(f"too few samples ({err.size} at {rate:.4g} Hz) to fit a noise model: need at least "
@@ -155,7 +155,7 @@ def _axis_model(err: np.ndarray, rate: float, method: str) -> dict[str, Any]:
     allan = allan_variance(err, rate, fit_taus(err.size, rate))
     fit1 = fit_noise_model(allan, MODEL_1)
     fit2 = fit_noise_model(allan, MODEL_2)
-    start = ErrorModelParams(n=fit1.n, k=fit1.k, q_b=fit1.q_b, t_b=fit1.t_b)
+    start = AxisErrorModel(fit1.n, fit1.k, fit1.q_b, fit1.t_b)
     chosen, used, ml = start, "allan", None
     if method in ("ml", "best"):
         try:
@@ -239,24 +239,27 @@ def _check_varies(err: np.ndarray, est: Path, gt: Path) -> None:
 def _vo_axes(models: list[dict[str, Any]], err_v: np.ndarray, tv: np.ndarray,
              fs: float) -> tuple[list[dict[str, Any]], list[Any], list[Any]]:
     from uavgnc.analysis.state_space import (
-        ErrorModelParams,
         SteadyStateKalmanPredictor,
+        discrete_model,
+        model_psd,
         psd_comparison,
         rate_ramp_psd,
     )
+    from uavgnc.core.vo_model import AxisErrorModel
 
     axes_out, preds, psds = [], [], []
     for i, m in enumerate(models):
-        p: ErrorModelParams = m["params"]
-        pred = SteadyStateKalmanPredictor(p.discrete(1.0 / fs)).predict(err_v[:, i], t=tv - tv[0])
+        p: AxisErrorModel = m["params"]
+        pred = SteadyStateKalmanPredictor(discrete_model(p, 1.0 / fs)).predict(err_v[:, i], t=tv - tv[0])
         preds.append(pred)
         f1, f2 = m["fit1"], m["fit2"]
-        p2 = ErrorModelParams(n=f2.n, k=f2.k, q_b=f2.q_b, t_b=f2.t_b)
+        p2 = AxisErrorModel(f2.n, f2.k, f2.q_b, f2.t_b)
         r2 = float(f2.theta[4])
         psds.append(psd_comparison(err_v[:, i], fs, {
-            "model 1": p, "model 2 (+ rate ramp)": lambda f, p2=p2, r2=r2: p2.psd(f) + rate_ramp_psd(f, r2)}))
-        entry: dict[str, Any] = {"axis": AXES[i], "method": m["method"], "N": p.n, "K": p.k, "Q_B": p.q_b,
-                                 "T_B": p.t_b, "R": p.n**2, "R_d": p.n**2 * fs, "fit_cost": f1.cost,
+            "model 1": p, "model 2 (+ rate ramp)": lambda f, p2=p2, r2=r2: model_psd(p2, f) + rate_ramp_psd(f, r2)}))
+        entry: dict[str, Any] = {"axis": AXES[i], "method": m["method"], "N": p.n_m_sqrt_s, "K": p.k_m_per_sqrt_s,
+                                 "Q_B": p.q_b_m2_per_s, "T_B": p.t_b_s, "R": p.n2, "R_d": p.n2 * fs,
+                                 "fit_cost": f1.cost,
                                  "fit_rms_log_residual": f1.rms_log_residual,
                                  "predictor_3sigma_coverage": pred.coverage_3sigma, "allan_fit": f1.to_dict(),
                                  "allan_fit_model2": f2.to_dict()}
