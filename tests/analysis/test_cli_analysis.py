@@ -89,6 +89,15 @@ def test_vo_model_json_report_and_validation(app, tmp_path):
     for name in ("adev.png", "psd.png", "predictor.png", "report.html", "model.json"):
         assert (out / name).stat().st_size > 0, name
     assert "<img src='adev.png'>" in (out / "report.html").read_text()
+    # the fitted model as a file the simulator and the filters read (issue 15)
+    from uavgnc.io.vo_model_yaml import load_vo_model
+
+    model = load_vo_model(out / "vo_model.yaml")
+    assert d["vo_model_yaml"] == str(out / "vo_model.yaml")
+    for axis, a in zip(model.axes, d["axes"], strict=True):
+        assert (axis.n_m_sqrt_s, axis.k_m_per_sqrt_s, axis.q_b_m2_per_s, axis.t_b_s) == pytest.approx(
+            (a["N"], a["K"], a["Q_B"], a["T_B"]), rel=1e-12)
+    assert not model.conditions.enabled and "vo-model fit" in model.source
 
 
 def test_vo_model_default_method_is_ml_where_it_succeeds(app, tmp_path):

@@ -15,8 +15,9 @@
     "T_B" [s], "R" [m²·s] (= N², the measurement-noise PSD of eq. 3.47), "R_d" [m²] (= N²/T_s, eq. 3.28),
     "fit_cost", "predictor_3sigma_coverage", "method", ...}, ...], "ape": {rmse, mean, median, std, min, max, sse},
     "rate_hz", "n_pairs"}``. KITTI files need time stamps: ``--times`` (default ``<stem>_times.txt`` beside each
-    file, else ``times.txt``; an estimate without one uses the ground truth's). ``--out DIR`` writes ``adev.png``
-    (Figs. 3.2/3.3), ``psd.png`` (Fig. 3.4), ``predictor.png`` (Figs. 3.5/3.6), ``model.json`` and ``report.html``.
+    file, else ``times.txt``; an estimate without one uses the ground truth's). ``--out DIR`` writes
+    ``vo_model.yaml`` (the fitted model, for ``uavgnc sim ... --vo-model``), ``adev.png`` (Figs. 3.2/3.3),
+    ``psd.png`` (Fig. 3.4), ``predictor.png`` (Figs. 3.5/3.6), ``model.json`` and ``report.html``.
 
 ``uavgnc doe TABLE.csv --response COLUMN [--factors A,B,...] [--out DIR] [--json]``
     One row a run; factors are two-level columns (default: every column but the response and ``run``, each of
@@ -169,6 +170,22 @@ def _axis_model(err: np.ndarray, rate: float, method: str) -> dict[str, Any]:
     return {"allan": allan, "fit1": fit1, "fit2": fit2, "ml": ml, "params": chosen, "method": used}
 
 
+def _write_vo_model(out: Path, models: list[dict[str, Any]], est: Path, gt: Path) -> Path:
+    """``out/vo_model.yaml``: the fitted axes as a ``core.vo_model.VoErrorModel`` for ``--vo-model`` (issue 15).
+
+    The fit describes the VO as flown in that recording, so the §3.5.4 speed/altitude scaling is off (turn it on
+    in the file for a fit at the Table 3.1 low levels); the heading drift is not fitted and keeps its default."""
+    from uavgnc.core.vo_model import ConditionScaling, VoErrorModel
+    from uavgnc.io.vo_model_yaml import write_vo_model
+
+    out.mkdir(parents=True, exist_ok=True)
+    axes = [m["params"] for m in models]
+    methods = "/".join(sorted({m["method"] for m in models}))
+    model = VoErrorModel(*axes, conditions=ConditionScaling(enabled=False),
+                         source=f"uavgnc vo-model fit ({methods}) of {est} against {gt}; heading drift not fitted")
+    return write_vo_model(model, out / "vo_model.yaml")
+
+
 def _vo_report(out: Path, models: list[dict[str, Any]], preds: list[Any], psds: list[Any], result: dict) -> None:
     from matplotlib.figure import Figure
 
@@ -314,6 +331,7 @@ def _vo_model(estimate: Path, groundtruth: Path, fmt: str, align: str, validate:
     if validate:
         result["validation_ape"] = val.ape
     if out is not None:
+        result["vo_model_yaml"] = str(_write_vo_model(out, models, estimate, groundtruth))
         _vo_report(out, models, preds, psds, result)
     if as_json:
         sys.stdout.write(_dump(result) + "\n")
