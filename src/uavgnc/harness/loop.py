@@ -207,7 +207,10 @@ class ClosedLoop:
             mass_kg=self.sim.mass_kg, inertia_diag_kg_m2=tuple(self.sim.inertia_diag_kg_m2), geometry=vehicle.geometry
         )
         use_ekf2 = self.sensors is not None and estimator == "ekf2"
-        self.estimator: Estimator = ekf2_for(self.sensors, ekf2_height_source, range_fallback=not vo_via_companion) \
+        # vision routed through the companion waits up to one companion step more before EKF2 sees it
+        companion_wait_s = 1.0 / self.loop.companion_rate_hz if vo_via_companion else 0.0
+        self.estimator: Estimator = ekf2_for(self.sensors, ekf2_height_source, range_fallback=not vo_via_companion,
+                                             vision_extra_latency_s=companion_wait_s) \
             if use_ekf2 and self.sensors \
             else GroundTruthEstimator()
         self._feed_truth = isinstance(self.estimator, GroundTruthEstimator)
