@@ -86,5 +86,5 @@ def test_a_scenario_flies_a_vo_model_file_or_an_inline_model(tmp_path):
     with pytest.raises(ScenarioFileError, match=r"sensors\.vo_model: axes\.x\.n_m_sqrt_s is required"):
         load_scenario(tmp_path / "bad.yaml")
     (tmp_path / "gone.yaml").write_text("name: gone\narena: ldc2021\nsensors: {vo_model: nowhere.yaml}\n")
-    with pytest.raises(ScenarioFileError, match=r"nowhere\.yaml: cannot read"):
+    with pytest.raises(ScenarioFileError, match=r"cannot read VO model file .*nowhere\.yaml"):
         load_scenario(tmp_path / "gone.yaml")

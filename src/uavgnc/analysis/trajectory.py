@@ -24,6 +24,8 @@ from evo.core.trajectory import PoseTrajectory3D
 from evo.tools import file_interface
 from numpy.typing import ArrayLike, NDArray
 
+from uavgnc.core.text_files import TextFileError, read_text
+
 Array = NDArray[np.float64]
 FORMATS = ("tum", "kitti", "euroc", "csv")
 ALIGNMENTS = ("none", "origin", "se3")
@@ -65,22 +67,10 @@ ROTATION_TOL = 0.01
 
 def _text(path: Path, what: str) -> str:
     """The UTF-8 text of ``path``; a directory, a missing or a binary file raises ``TrajectoryError``."""
-    if path.is_dir():
-        raise TrajectoryError(f"cannot read {what} {str(path)!r}: is a directory")
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise TrajectoryError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise TrajectoryError(f"{path}:{line}: not a text {what} file (byte 0x{data[exc.start]:02x} is not "
-                              "UTF-8)") from None
-    if "\x00" in text:
-        raise TrajectoryError(f"{path}:{text[: text.index(chr(0))].count(chr(10)) + 1}: not a text {what} "
-                              "file (NUL byte)")
-    return text
+        return read_text(path, f"{what} file")
+    except TextFileError as exc:
+        raise TrajectoryError(str(exc)) from None
 
 
 def _rows(path: Path, text: str, sep: str | None, n_min: int, n_max: int, layout: str,

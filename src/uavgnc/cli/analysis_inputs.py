@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from uavgnc.cli.errors import InputError
+from uavgnc.core.text_files import TextFileError, read_text
 
 #: Sampling rates ``--rate`` may give [Hz] (outside them τ0² under- or overflows in the Allan variance).
 MIN_RATE_HZ, MAX_RATE_HZ = 1e-9, 1e9
@@ -31,22 +32,10 @@ MAX_RESAMPLED = 500_000
 
 def text_of(path: Path, what: str) -> str:
     """The UTF-8 text of ``path``; a directory, an unreadable or a binary file raises ``InputError``."""
-    if path.is_dir():
-        raise InputError(f"cannot read {what} {str(path)!r}: is a directory")
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise InputError(f"{path}:{line}: not a text {what} (byte 0x{data[exc.start]:02x} is not "
-                         "UTF-8)") from None
-    if "\x00" in text:
-        raise InputError(f"{path}:{text[: text.index(chr(0))].count(chr(10)) + 1}: not a text {what} "
-                         "(NUL byte)")
-    return text
+        return read_text(path, what)
+    except TextFileError as exc:
+        raise InputError(str(exc)) from None
 
 
 def check_out_folder(out: Path | None) -> None:

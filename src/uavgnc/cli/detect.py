@@ -39,6 +39,7 @@ from rich.table import Table
 
 from uavgnc.cli.errors import InputError, fail, one_line
 from uavgnc.core.detections import MarkerDetection, QrDetection
+from uavgnc.core.text_files import TextFileError, number_of_text, read_text
 
 if TYPE_CHECKING:
     from uavgnc.perception.camera import PinholeCamera
@@ -164,11 +165,7 @@ def _where(path: Path) -> str:
 
 def _as_number(value: Any) -> Any:
     """A number written as text (YAML 1.1 reads ``5e2`` as a string) as a float; anything else unchanged."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
+    return number_of_text(value)
     return value
 
 
@@ -259,17 +256,9 @@ def load_intrinsics(path: Path) -> PinholeCamera:
     from uavgnc.perception.camera import PinholeCamera
 
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read intrinsics {str(path)!r}: {exc.strerror or exc}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise InputError(f"cannot read intrinsics {str(path)!r}: not a text file (byte 0x{data[exc.start]:02x} "
-                         f"at line {line} is not UTF-8)") from None
-    if "\x00" in text:
-        raise InputError(f"cannot read intrinsics {str(path)!r}: not a text file (NUL byte)")
+        text = read_text(path, "intrinsics file")
+    except TextFileError as exc:
+        raise InputError(str(exc)) from None
     if text.lstrip().startswith("%YAML"):
         return _opencv_yaml(path, text)
     try:

@@ -20,6 +20,7 @@ from uavgnc.cli.progress import run_with_progress
 from uavgnc.cli.run_session import RunSession, check_duration, check_seed
 from uavgnc.cli.vehicle import resolve_vehicle
 from uavgnc.cli.vo_model_option import load_vo_model_option, vo_model_input
+from uavgnc.core.text_files import TextFileError, read_text
 from uavgnc.fcu.control.position import PositionControlParams
 from uavgnc.guidance.flatness import InputLimits, RigidBody
 from uavgnc.guidance.trajectory import TrapezoidLimits
@@ -38,11 +39,9 @@ def _waypoint_rows(text: str) -> tuple[str, list[tuple[int, str]]]:
     path = Path(text)
     if "," not in text and ";" not in text:  # no inline numbers: a file
         try:
-            lines = path.read_text(encoding="utf-8").splitlines()
-        except OSError as exc:
-            raise InputError(f"--waypoints {text}: cannot read the file: {exc.strerror or exc}") from None
-        except UnicodeDecodeError as exc:
-            raise InputError(f"--waypoints {text}: not a UTF-8 text file (byte {exc.start})") from None
+            lines = read_text(path, "waypoint file").splitlines()
+        except TextFileError as exc:
+            raise InputError(f"--waypoints: {exc}") from None
         rows = [(i, r) for i, r in enumerate(lines, start=1) if r.strip() and not r.lstrip().startswith("#")]
         return f"--waypoints {text}: line", rows
     return "--waypoints: waypoint", [(i, r) for i, r in enumerate(text.split(";"), start=1) if r.strip()]

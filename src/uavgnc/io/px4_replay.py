@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from uavgnc.core.text_files import TextFileError, read_text
 from uavgnc.fcu.estimator.ekf2 import Ekf2
 from uavgnc.fcu.estimator.ekf2_params import Ekf2Params
 from uavgnc.fcu.estimator.geomag import wmm_declination_deg
@@ -86,19 +87,17 @@ ULOG_MAGIC = b"ULog\x01\x12\x35"
 
 def _text_of(path: Path, what: str, expected: str) -> str:
     """The UTF-8 text of ``path``; a ULog or other binary file is refused naming the file (and line)."""
-    data = path.read_bytes()
-    if data.startswith(ULOG_MAGIC):
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(ULOG_MAGIC))
+    except OSError:
+        head = b""  # read_text says why
+    if head.startswith(ULOG_MAGIC):
         raise ReplayFormatError(f"{path.name} is a PX4 ULog flight log (.ulg), not a {what} CSV: {expected}")
     try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise ReplayFormatError(f"{path.name}:{line}: not a text {what} CSV (byte 0x{data[exc.start]:02x} is not "
-                                "UTF-8)") from None
-    if "\x00" in text:
-        line = text[: text.index("\x00")].count("\n") + 1
-        raise ReplayFormatError(f"{path.name}:{line}: not a text {what} CSV (NUL byte)")
-    return text
+        return read_text(path, f"{what} CSV")
+    except TextFileError as exc:
+        raise ReplayFormatError(str(exc)) from None
 
 
 def read_replay(path: str | Path) -> list[ReplayRow]:

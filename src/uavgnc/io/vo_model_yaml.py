@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from uavgnc.core.text_files import TextFileError, number_of_text, read_text
 from uavgnc.core.vo_model import AxisErrorModel, ConditionScaling, VoErrorModel, YawDriftModel
 
 _AXIS_KEYS = tuple(f.name for f in dataclasses.fields(AxisErrorModel))
@@ -54,21 +55,12 @@ def _mapping(source: str, where: str, value: Any) -> dict[str, Any]:
     return value
 
 
-def _number(v: Any) -> Any:
-    """YAML 1.1 reads ``2e-4`` (no dot) as text: such a value is the number it spells."""
-    if isinstance(v, str):
-        try:
-            return float(v)
-        except ValueError:
-            return v
-    return v
-
-
 def _build(source: str, where: str, cls: type, data: dict[str, Any], required: tuple[str, ...]) -> Any:
     for key in required:
         if key not in data:
             raise VoModelFileError(f"{source}: {where}.{key} is required (missing)")
-    values = {k: (tuple(_number(x) for x in v) if isinstance(v, list) else _number(v)) for k, v in data.items()}
+    values = {k: (tuple(number_of_text(x) for x in v) if isinstance(v, list) else number_of_text(v))
+              for k, v in data.items()}
     for key, v in values.items():
         if isinstance(v, bool) and key != "enabled":
             raise VoModelFileError(f"{source}: {where}.{key} must be a number, got {v!r}")
@@ -114,11 +106,9 @@ def load_vo_model(path: str | os.PathLike[str]) -> VoErrorModel:
     """Read a ``vo_model.yaml``; :class:`VoModelFileError` naming the file, the key and the value."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise VoModelFileError(f"{p}: cannot read the VO model file: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise VoModelFileError(f"{p}: the VO model file is not UTF-8 text (byte {exc.start})") from None
+        text = read_text(p, "VO model file")
+    except TextFileError as exc:
+        raise VoModelFileError(str(exc)) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
