@@ -261,6 +261,15 @@ def drift_psds(p: LocalizationRunParams) -> tuple[float, float, float, float]:
     return x, y, z, model.yaw.matched_random_walk_psd(p.drift_horizon_s)
 
 
+def heading_drift_psd_xy(p: LocalizationRunParams) -> float:
+    """The horizontal random-walk PSD [m²/s] that the VO's heading drift adds for a filter that does not
+    estimate the heading (Algorithm 4's b_x, b_y): flying at v with a heading error ψ the odom position drifts
+    at ψ v, an increment ψ v h over the horizon h, so W = σ_ψ² v² h with σ_ψ the model's heading spread at
+    mid-flight."""
+    yaw = p.effective_vo_model.yaw
+    return yaw.variance(0.5 * p.duration_s) * p.tour.v_max_m_s**2 * p.drift_horizon_s
+
+
 def model_drift_localizer(p: LocalizationRunParams) -> MarkerLocalizerParams:
     """``p.localizer`` with its drift PSDs from the VO model (``drift_psds``)."""
     x, y, z, yaw = drift_psds(p)
@@ -382,10 +391,11 @@ def build_hybrid_run(arena: ArenaSpec, params: LocalizationRunParams | None = No
 
 
 def default_hybrid_params(p: LocalizationRunParams) -> HybridLocalizerParams:
-    """Algorithm 4's parameters derived from the flight: the drift PSD from the VO model (``drift_psds``), the
-    scan's height band around the tour altitude (``HybridFlightParams``)."""
+    """Algorithm 4's parameters derived from the flight: the drift PSD from the VO model (``drift_psds`` and,
+    as Algorithm 4 does not estimate the heading, ``heading_drift_psd_xy``), the scan's height band around the
+    tour altitude (``HybridFlightParams``)."""
     alt, h = p.tour.altitude_m, p.hybrid
-    return HybridLocalizerParams(drift_psd_xy=max(drift_psds(p)[:2]),
+    return HybridLocalizerParams(drift_psd_xy=max(drift_psds(p)[:2]) + heading_drift_psd_xy(p),
                                  scan=ScanParams(z_band_m=(alt - h.scan_half_band_m, alt + h.scan_half_band_m)))
 
 
