@@ -109,3 +109,19 @@ def test_an_arena_file_flies_the_localization_of_its_edition(app, tmp_path):
     assert res.exit_code == 0, res.stderr
     m = json.loads(res.stdout)
     assert (m["arena"], m["localization"], m["vehicle"]) == ("hall", "ekf_slam", "rog1")  # §4.2.2 on ROG-1
+
+
+def test_a_vo_model_file_flies_and_is_recorded(app, tmp_path):
+    """``--vo-model`` (issue 15): the run flies the file's model (the sensor and the filters) and its provenance
+    names the file with its hash."""
+    from uavgnc.core.vo_model import AxisErrorModel, VoErrorModel
+    from uavgnc.io.vo_model_yaml import write_vo_model
+
+    axis = AxisErrorModel(k_m_per_sqrt_s=3 * AxisErrorModel().k_m_per_sqrt_s)
+    path = write_vo_model(VoErrorModel(axis, axis, axis, source="test: drift x3"), tmp_path / "vo_model.yaml")
+    res = invoke(app, ["sim", "localization", "--vo-model", "vo_model.yaml", "--duration", "3", "--out", "runs",
+                       "--json"], tmp_path)
+    assert res.exit_code == 0, res.stderr
+    m = json.loads(res.stdout)
+    assert m["provenance"]["inputs"]["vo_model"]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert m["duration_s"] == 3.0 and "loc_nees_mean" in m
