@@ -131,7 +131,8 @@ def vo_model_text(model: VoErrorModel) -> str:
     header = ("# VO position-error model, thesis eq. 3.45-3.47 per axis: N [m sqrt(s)] white output noise,\n"
               "# K [m/sqrt(s)] random walk, Q_B [m^2/s] and T_B [s] Gauss-Markov; K grows with speed and altitude\n"
               "# as `conditions` says (Table 3.2). Use it with `uavgnc sim ... --vo-model FILE`.\n")
-    return header + yaml.safe_dump(vo_model_dict(model), sort_keys=False, default_flow_style=None, width=120)
+    return header + yaml.safe_dump(vo_model_dict(model), sort_keys=False, default_flow_style=None, width=120,
+                                   allow_unicode=True)
 
 
 def write_vo_model(model: VoErrorModel, path: str | os.PathLike[str]) -> Path:
