@@ -88,3 +88,19 @@ def test_a_scenario_flies_a_vo_model_file_or_an_inline_model(tmp_path):
     (tmp_path / "gone.yaml").write_text("name: gone\narena: ldc2021\nsensors: {vo_model: nowhere.yaml}\n")
     with pytest.raises(ScenarioFileError, match=r"cannot read VO model file .*nowhere\.yaml"):
         load_scenario(tmp_path / "gone.yaml")
+
+
+def test_drift_psds_set_in_a_scenario_are_kept_not_replaced_by_the_model(tmp_path):
+    """A marker-map scenario that sets the KF's drift PSD flies with it (never silently replaced); without it
+    the PSDs come from the VO model."""
+    from uavgnc.harness.localization_run import model_drift_localizer
+    from uavgnc.harness.scenario_run import localization_run_params
+
+    (tmp_path / "own.yaml").write_text("name: own\narena: ldc2021\nlocalization: {method: marker_map, "
+                                       "drift_psd_xy: 0.004}\nmission: {program: localization}\n")
+    own = model_drift_localizer(localization_run_params(load_scenario(tmp_path / "own.yaml")))
+    assert own.drift_psd_xy == 0.004
+    (tmp_path / "model.yaml").write_text("name: model\narena: ldc2021\nlocalization: {method: marker_map}\n"
+                                         "mission: {program: localization}\n")
+    model = model_drift_localizer(localization_run_params(load_scenario(tmp_path / "model.yaml")))
+    assert model.drift_psd_xy == pytest.approx(7.73e-4, rel=0.01)  # 8.59e-5 × 3.0² (0.5 m/s, 1.5 m) + the GM share

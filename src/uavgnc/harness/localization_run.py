@@ -131,6 +131,7 @@ class LocalizationRunParams:
     vo_drift_scale: float = unit("", 1.0, "× the model's drift (K, √Q_B, yaw; Fig. 4.21: deliberately high); the "
                                  "filters are told")
     drift_horizon_s: float = unit("s", DRIFT_HORIZON_S, "the filters' VO drift is a random walk matched over this")
+    drift_from_model: bool = unit("", True, "the marker KF's drift PSDs from the VO model (False: localizer's own)")
     mapping: bool = unit("", False, "build the OctoMap from geometric ZED clouds at the localized pose (and fly "
                          "the views)")
     detectors: tuple[str, ...] | None = unit("", None, "fast-mode detectors; None: those of the localization")
@@ -271,7 +272,10 @@ def heading_drift_psd_xy(p: LocalizationRunParams) -> float:
 
 
 def model_drift_localizer(p: LocalizationRunParams) -> MarkerLocalizerParams:
-    """``p.localizer`` with its drift PSDs from the VO model (``drift_psds``)."""
+    """``p.localizer`` with its drift PSDs from the VO model (``drift_psds``), unless ``p.drift_from_model`` is
+    off (a scenario that sets the PSDs itself keeps them)."""
+    if not p.drift_from_model:
+        return p.localizer
     x, y, z, yaw = drift_psds(p)
     return dataclasses.replace(p.localizer, drift_psd_xy=max(x, y), drift_psd_z=z, drift_psd_yaw=yaw)
 

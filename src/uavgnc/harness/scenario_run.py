@@ -227,13 +227,20 @@ class Scenario:
                 raise SpecError("scenario", f"{key}.{diff}", f"is fixed ({reason})", getattr(value, diff))
 
 
+_DRIFT_FIELDS = ("drift_psd_xy", "drift_psd_z", "drift_psd_yaw")
+
+
 def localization_run_params(s: Scenario) -> LocalizationRunParams:
     """The ``LocalizationRunParams`` of a ``localization`` scenario."""
     flight = s.mission.params
     if not isinstance(flight, LocalizationFlight):
         raise ValueError(f"scenario {s.name!r}: mission program {s.mission.program} is not a localization flight")
     loc = s.localization
-    extra = {"localizer": loc.params} if loc.method == "marker_map" and loc.params is not None else {}
+    extra: dict[str, object] = {}
+    if loc.method == "marker_map" and loc.params is not None:
+        default = MarkerLocalizerParams(estimate_yaw=True)
+        own_psds = any(getattr(loc.params, f) != getattr(default, f) for f in _DRIFT_FIELDS)
+        extra = {"localizer": loc.params, "drift_from_model": not own_psds}  # PSDs given in the file are kept
     return LocalizationRunParams(
         vehicle=s.vehicle, duration_s=flight.duration_s, seed=s.seeds.base, tour=flight.tour,
         black_wall=s.sensors.black_wall, vo_drift_scale=s.sensors.vo_drift_scale, mapping=flight.mapping,
