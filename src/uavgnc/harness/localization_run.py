@@ -255,11 +255,14 @@ def _view_tour(kmap: KnownMap, p: LocalizationRunParams, tour_params: TourParams
 def drift_psds(p: LocalizationRunParams) -> tuple[float, float, float, float]:
     """The filters' VO drift process noise from the model (issue 15): per axis the random-walk PSD whose variance
     over ``drift_horizon_s`` equals the model's drift increment at the tour's cruise speed and altitude
-    (``AxisErrorModel.matched_random_walk_psd``, K scaled by §3.5.4), and the heading's; (x, y, z [m²/s],
-    yaw [rad²/s])."""
+    (``AxisErrorModel.matched_random_walk_psd``, K scaled by §3.5.4), and the heading's matched over half the
+    flight; (x, y, z [m²/s], yaw [rad²/s])."""
     model = p.effective_vo_model
     x, y, z = model.drift_psd(p.drift_horizon_s, p.tour.v_max_m_s, p.tour.altitude_m)
-    return x, y, z, model.yaw.matched_random_walk_psd(p.drift_horizon_s)
+    # the heading drift is mostly a per-run rate (b t): matched over half the flight, not over the fixes' spacing
+    # (over 10 s it is 10x smaller, and with the ×3 model the KF explained heading errors as translation and
+    # the mapping flight hit a box at 68 s, seed 0)
+    return x, y, z, model.yaw.matched_random_walk_psd(max(p.drift_horizon_s, 0.5 * p.duration_s))
 
 
 def heading_drift_psd_xy(p: LocalizationRunParams) -> float:
