@@ -130,6 +130,7 @@ def test_bad_arena_fields_are_named(app, work, name):
     (["mission", "ldc2021", "--rounds", "0"], "--rounds"),
     (["mission", "ldc2021", "--seed", "-1"], "--seed"),
     (["mission", "ldc2021", "--duration", "nan"], "--duration"),
+    (["mission", "ldc2021", "--duration", "1e12"], "--duration"),
     (["mission", "ldc2021", "--perception", "magic"], "--perception"),
     (["mission", "ldc2021", "--takeoff-pad", "99"], "99"),
     (["mission", "ldc2021", "--reward", "abc"], "reward"),

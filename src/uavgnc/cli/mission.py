@@ -189,20 +189,18 @@ def register(app: typer.Typer) -> None:
         """Fly LDC 2021 rounds: exploration, tracking, reward reading, sequence and vision landings."""
         if rounds < 1:
             raise fail(f"--rounds must be at least 1, got {rounds}")
-        if seed < 0:
-            raise fail(f"--seed must be a non-negative integer, got {seed}")
         if perception not in ("fast", "rendered"):
             raise fail(f"--perception must be 'fast' or 'rendered', got {perception!r}")
-        if not (math.isfinite(duration) and duration > 0):
-            raise fail(f"--duration must be a positive number of seconds, got {duration}")
         collab = None
         if collaborative is not None:
             try:
                 collab = tuple(int(v) for v in collaborative.split(","))
             except ValueError:
                 raise fail(f"--collaborative must be two integer ids like 21,24, got {collaborative!r}") from None
-        from uavgnc.cli.run_session import check_out_folder, exit_code
+        from uavgnc.cli.run_session import check_duration, check_out_folder, check_seed, exit_code
 
+        check_seed(seed)
+        check_duration(duration)
         check_out_folder(out)
         explicit = explicit_options(ctx)
         options = {"arena": arena, "rounds": rounds, "seed": seed, "perception": perception, "duration": duration,

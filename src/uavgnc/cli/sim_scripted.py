@@ -43,9 +43,7 @@ def run_scripted(scenario: str, vehicle: str | None, arena: str, duration_s: flo
     if estimator not in ESTIMATORS:
         raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     sensors = sensors or estimator == "ekf2"
-    if vo_model_file is not None and not sensors:
-        raise InputError("--vo-model needs the simulated sensors: add --sensors or --estimator ekf2")
-    vo_model = load_vo_model_option(vo_model_file)
+    vo_model = load_vo_model_option(vo_model_file, sensors)
     check_duration(duration_s)
     check_seed(seed)
     for option, value in (("--altitude", altitude_m), ("--angular-rate", angular_rate_rad_s)):

@@ -79,9 +79,8 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
     check_seed(seed)
     if estimator not in ESTIMATORS:
         raise InputError(f"unknown estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
-    if vo_model_file is not None and not (sensors or estimator == "ekf2"):
-        raise InputError("--vo-model needs the simulated sensors: add --sensors or --estimator ekf2")
-    vo_model = load_vo_model_option(vo_model_file)
+    sensors = sensors or estimator == "ekf2"
+    vo_model = load_vo_model_option(vo_model_file, sensors)
     w = parse_waypoints(waypoints)
     speed_limit = PositionControlParams().max_speed_xy_m_s
     if not (math.isfinite(tilt_max_deg) and 0 < tilt_max_deg < 60):
@@ -109,7 +108,7 @@ def run_trajectory(waypoints: str, vehicle: str | None, arena: str, duration_s: 
                           **vo_model_input(vo_model_file)})
     with session.flying() as run_dir:
         loop = ClosedLoop(arena_spec, spec, flight, LoopParams(duration_s=duration_s), recorders=(session.record,),
-                          sensing=SensingParams(vo_model=vo_model) if sensors or estimator == "ekf2" else None,
+                          sensing=SensingParams(vo_model=vo_model) if sensors else None,
                           seed=seed,
                           estimator=estimator)
         session.stop_with(loop.request_stop)

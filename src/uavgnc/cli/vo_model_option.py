@@ -14,10 +14,13 @@ if TYPE_CHECKING:
     from uavgnc.harness.scenario_run import Scenario
 
 
-def load_vo_model_option(path: Path | None) -> VoErrorModel | None:
-    """The model of ``--vo-model`` (None when not given); ``InputError`` naming the file and the key."""
+def load_vo_model_option(path: Path | None, sensors: bool = True) -> VoErrorModel | None:
+    """The model of ``--vo-model`` (None when not given); ``InputError`` naming the file and the key, or when the
+    run simulates no sensors (``sensors`` False: nothing would use the model)."""
     if path is None:
         return None
+    if not sensors:
+        raise InputError("--vo-model needs the simulated sensors: add --sensors or --estimator ekf2")
     from uavgnc.io.vo_model_yaml import VoModelFileError, load_vo_model
 
     try:
